@@ -1,0 +1,68 @@
+"""The ``nso-sim`` command: one entry point, sub-commands dispatched lazily.
+
+Each leaf is a plain typed function parsed with :func:`tyro.cli`, so ``--help`` works at every
+level and importing the command stays fast (MuJoCo, numba and viser load only when needed).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+# name -> "module:function" for a leaf, or a dict of sub-commands.
+COMMANDS: dict[str, object] = {
+    "serve": ("app.web.server:serve", "start the browser simulator (viser)"),
+    "bench": {
+        "kinematics": ("app.bench:bench_kinematics", "FK / IK / feasible-set timings"),
+        "control": ("app.bench:bench_control", "one full 1 ms control step vs bare mj_step"),
+        "web": ("app.web.bench:bench_web", "gizmo-to-scene latency and update rate"),
+    },
+    "protocol": ("app.experiment.runner:protocol", "rerun the paper's experiment headless"),
+    "trials": {
+        "export": ("app.training.cli:export", "export stored training trials as CSV"),
+    },
+}
+
+
+def _usage(prefix: str, table: dict[str, object]) -> str:
+    lines = [f"usage: {prefix} COMMAND [OPTIONS]", "", "commands:"]
+    for name, entry in table.items():
+        if isinstance(entry, dict):
+            lines.append(f"  {name:<12} {', '.join(entry)}")
+        else:
+            lines.append(f"  {name:<12} {entry[1]}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Dispatch ``argv`` (default: ``sys.argv[1:]``) to the named sub-command."""
+    import tyro
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    table: dict[str, object] = COMMANDS
+    prefix = "nso-sim"
+    while True:
+        if not args or args[0] in ("-h", "--help"):
+            print(_usage(prefix, table))
+            raise SystemExit(0 if args else 2)
+        name = args.pop(0)
+        if name not in table:
+            print(f"{prefix}: unknown command {name!r}\n\n{_usage(prefix, table)}", file=sys.stderr)
+            raise SystemExit(2)
+        entry = table[name]
+        prefix = f"{prefix} {name}"
+        if isinstance(entry, dict):
+            table = entry
+            continue
+        module_name, func_name = entry[0].split(":")
+        func = getattr(importlib.import_module(module_name), func_name)
+        tyro.cli(func, args=args, prog=prefix)
+        return
+
+
+def entrypoint() -> None:
+    main()
+
+
+if __name__ == "__main__":
+    main()
