@@ -1,0 +1,146 @@
+"""Performance indices of the paper (eq. 12-14) and the tracking metrics of a trial.
+
+Every function is pure: arrays in, a float out, SI units and radians (the runner converts to
+degrees for ``results.csv``). ns is the *unwrapped* null-space parameter, so a trip through ±pi
+is no jump; the continuity bounds (ns_i, ns̄_i) are expressed around the current ns
+(ns_i <= ns <= ns̄_i), with -inf / +inf where no bound exists and NaN where the interval is
+undefined (a kinematic singularity), such samples being skipped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import signal
+from scipy.spatial import cKDTree
+
+SMOOTHNESS_CUTOFF_HZ = 5.0
+"""Cut-off of the low-pass filter applied before the jerk of eq. (14) [Hz]."""
+SMOOTHNESS_FILTER_ORDER = 4
+"""Order of that Butterworth filter (applied forward and backward: zero phase)."""
+
+
+def ns_range(ns: np.ndarray) -> float:
+    """NS range, eq. (12): Δ = max_t ns - min_t ns [rad], ns unwrapped, shape (N,)."""
+    ns = np.asarray(ns, dtype=float)
+    if ns.size == 0:
+        raise ValueError("empty ns record")
+    return float(np.nanmax(ns) - np.nanmin(ns))
+
+
+def constraint_proximity(ns: np.ndarray, cont_lo: np.ndarray, cont_hi: np.ndarray) -> float:
+    """Constraint proximity, eq. (13) corrected: Δc = min_t min(ns̄_i - ns, ns - ns_i) [rad].
+
+    The distance of ns to the *nearer* bound of its continuity interval [ns_i, ns̄_i], minimised
+    over the trial. The paper prints min{(ns - ns̄_i), (ns - ns_i)}, whose first term is <= 0
+    whenever ns is inside the interval: a sign slip. Samples with NaN bounds (undefined interval)
+    are skipped; with no finite bound in the whole trial (every ns feasible) Δc = +inf.
+    Inputs (N,) [rad], ns unwrapped and bounds around it.
+    """
+    ns, lo, hi = (np.asarray(x, dtype=float) for x in (ns, cont_lo, cont_hi))
+    d = np.minimum(hi - ns, ns - lo)
+    d = d[~np.isnan(d)]
+    return float(d.min()) if d.size else math.inf
+
+
+def lowpass(x: np.ndarray, dt: float, cutoff_hz: float = SMOOTHNESS_CUTOFF_HZ,
+            order: int = SMOOTHNESS_FILTER_ORDER) -> np.ndarray:
+    """Zero-phase Butterworth low-pass along axis 0 (``scipy.signal.sosfiltfilt``).
+
+    Forward-backward filtering squares the magnitude response, |H(f)|² = 1 / (1 + (f/fc)^(2n)),
+    and has no phase lag. dt: sample period [s]; cutoff_hz: fc [Hz]; order: n.
+    """
+    sos = signal.butter(order, cutoff_hz, btype="lowpass", fs=1.0 / dt, output="sos")
+    return signal.sosfiltfilt(sos, np.asarray(x, dtype=float), axis=0)
+
+
+def path_length(p: np.ndarray) -> float:
+    """Length of a sampled path, L = sum_i ||p_(i+1) - p_i|| [m], p (N, 3)."""
+    p = np.asarray(p, dtype=float)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def smoothness(t: np.ndarray, p: np.ndarray, cutoff_hz: float | None = SMOOTHNESS_CUTOFF_HZ,
+               order: int = SMOOTHNESS_FILTER_ORDER) -> float:
+    """Smoothness, eq. (14): S = sqrt( T⁵ / L² · sum_i ||(d³p/dt³)_i||² dt ) (dimensionless).
+
+    Normalised RMS jerk of the tool position p (N, 3) [m] sampled uniformly at times t (N,) [s]
+    (1 kHz in the protocol); T = t_N - t_1 [s]. Before differentiating, p is low-passed by
+    :func:`lowpass` (zero-phase Butterworth of ``order``, cut-off ``cutoff_hz``; default 4th order
+    at 5 Hz, below the 8-12 Hz tremor band, which it attenuates in amplitude 44x at 8 Hz and 257x
+    at 10 Hz, and far above the path's content of ~0.1-1 Hz); ``cutoff_hz=None`` skips it. The
+    jerk is the third finite difference divided by dt³ [m/s³]; L [m] is the length of the same
+    filtered path. The paper prints the square root as closing before "dt"; dt belongs inside
+    the sum (a Riemann sum of the integral of squared jerk, Teulings 1997), which makes S
+    dimensionless.
+    Known values: S = 6 for p = c t³ along a line; S = sqrt(720) = 26.8 for one minimum-jerk
+    stroke.
+    """
+    t = np.asarray(t, dtype=float)
+    p = np.asarray(p, dtype=float)
+    if len(t) < 8 or len(t) != len(p):
+        raise ValueError("need at least 8 samples of t and p of equal length")
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    if not np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-9):
+        raise ValueError("smoothness needs uniformly sampled t")
+    if cutoff_hz is not None:
+        p = lowpass(p, dt, cutoff_hz, order)
+    jerk = np.diff(p, n=3, axis=0) / dt**3
+    T = t[-1] - t[0]
+    L = path_length(p)
+    if L <= 0:
+        raise ValueError("the path has zero length")
+    return math.sqrt(T**5 / L**2 * float(np.sum(jerk * jerk)) * dt)
+
+
+def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance of each point (N, 3) to a dense polyline (M, 3), shape (N,) [m].
+
+    The nearest vertex is found with a k-d tree, then the exact point-to-segment distance to the
+    two segments that meet there is taken: exact whenever the nearest segment touches the
+    nearest vertex (always, for a polyline denser than the points' distance to it).
+    """
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    poly = np.asarray(polyline, dtype=float)
+    _, idx = cKDTree(poly).query(points)
+    best = np.linalg.norm(points - poly[idx], axis=1)
+    for a_idx in (idx - 1, idx):
+        ok = (a_idx >= 0) & (a_idx + 1 < len(poly))
+        a = poly[np.clip(a_idx, 0, len(poly) - 2)]
+        b = poly[np.clip(a_idx + 1, 1, len(poly) - 1)]
+        ab = b - a
+        den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+        lam = np.clip(np.einsum("ij,ij->i", points - a, ab) / den, 0.0, 1.0)
+        d = np.linalg.norm(points - (a + lam[:, None] * ab), axis=1)
+        best = np.where(ok, np.minimum(best, d), best)
+    return best
+
+
+def tracking_rms(p_tool: np.ndarray, reference: np.ndarray) -> float:
+    """RMS distance of the tool tip to the reference path, sqrt(mean_t d(p(t), path)²) [m].
+
+    p_tool (N, 3) [m]; reference: the path as a dense polyline (M, 3) [m].
+    """
+    d = distance_to_polyline(p_tool, reference)
+    return float(np.sqrt(np.mean(d * d)))
+
+
+def joint_limit_excess(q: np.ndarray, limits: np.ndarray) -> float:
+    """Largest excursion beyond a joint limit, max(0, max_(t,i) |q_i(t)| - q_max,i) [rad].
+
+    q (N, 7) [rad]; limits (7,) symmetric position limits [rad]. 0 when always inside.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    return float(max(0.0, np.max(np.abs(q) - np.asarray(limits, dtype=float))))
+
+
+def interval_excess(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """Largest excursion of x outside [lo, hi], max(0, max_t max(lo - x, x - hi)) [units of x].
+
+    Used for ns against ROM' (eq. 10-11). Samples with NaN bounds are skipped.
+    """
+    x, lo, hi = (np.asarray(v, dtype=float) for v in (x, lo, hi))
+    e = np.maximum(lo - x, x - hi)
+    e = e[~np.isnan(e)]
+    return float(max(0.0, e.max())) if e.size else 0.0

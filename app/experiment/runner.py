@@ -1,0 +1,343 @@
+"""``nso-sim protocol``: the paper's experiment, every trial headless, trials in processes.
+
+For each scenario (A, B), strategy (DP, FOP, NSO), user and trial: a fresh
+:class:`app.sim.Simulation` at the scenario's initial posture, the Fig. 4 path fitted around its
+initial tool position (:func:`app.experiment.path.fit_path`), the user's hand target for that
+trial (:func:`app.experiment.users.hand_trajectory`, seeded by (seed, user, trial) only) sent to
+the simulation every 1 ms step, then the indices of :mod:`app.experiment.indices` on the 1 kHz
+record. Rows are sorted by (scenario, strategy, user, trial) and every trial is deterministic,
+so ``results.csv`` does not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from app.experiment import indices
+from app.experiment.path import PathConfig, fit_path
+from app.experiment.users import (
+    UserParams,
+    UserPopulation,
+    draw_user,
+    hand_trajectory,
+    handle_targets,
+    trial_rng,
+)
+from app.kinematics import JOINT_LIMITS, T_FLANGE_HANDLE, T_FLANGE_TOOL
+
+T_TOOL_HANDLE = np.linalg.inv(T_FLANGE_TOOL) @ T_FLANGE_HANDLE
+"""The handle seen from the tool tip (0.12 m back along the tool axis)."""
+
+COLUMNS = ("scenario", "strategy", "user", "trial", "ns_range_deg", "constraint_proximity_deg",
+           "smoothness", "duration_s", "path_length_m", "tracking_rms_mm",
+           "max_joint_limit_excess_deg", "max_rom_prime_excess_deg", "ns0_deg", "ns_min_deg",
+           "ns_max_deg", "path_scale", "reference_length_m", "final_status")
+"""Columns of results.csv, in order."""
+
+SERIES_KEYS = ("t", "q", "ns", "ns_des", "rom_lo", "rom_hi", "romp_lo", "romp_hi", "cont_lo",
+               "cont_hi", "stiffness", "p_tool", "R_tool", "hand_force")
+"""Records taken from ``Simulation.history`` into DIR/series/*.npz (those present)."""
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """Everything that defines a protocol run (written in full into report.md)."""
+
+    users: int = 3
+    """Number of virtual users (numbered from 1)."""
+    trials: int = 3
+    """Trials per user, strategy and scenario (numbered from 1)."""
+    seed: int = 0
+    """Root of every random draw: SeedSequence(seed, spawn_key=(user[, trial]))."""
+    scenarios: tuple[str, ...] = ("A", "B")
+    strategies: tuple[str, ...] = ("DP", "FOP", "NSO")
+    path: PathConfig = field(default_factory=PathConfig)
+    population: UserPopulation = field(default_factory=UserPopulation)
+    dt: float = 1e-3
+    """Simulation step and record period [s]."""
+    smoothness_cutoff_hz: float = indices.SMOOTHNESS_CUTOFF_HZ
+    """Cut-off of the zero-phase low-pass before the jerk of eq. (14) [Hz]."""
+    smoothness_order: int = indices.SMOOTHNESS_FILTER_ORDER
+    """Butterworth order of that filter (doubled by forward-backward filtering)."""
+    rom_prime_tolerance_deg: float = 3.0
+    """How far NSO's ns may leave ROM' before the check fails [deg]."""
+
+    def __post_init__(self) -> None:
+        if self.users < 1 or self.trials < 1:
+            raise ValueError("need at least one user and one trial")
+        if self.dt <= 0:
+            raise ValueError("dt must be positive")
+
+    def smoothness_filter(self) -> str:
+        """The filter in words, for the report."""
+        return (f"zero-phase Butterworth low-pass (scipy.signal.sosfiltfilt), order "
+                f"{self.smoothness_order} applied forward and backward, cut-off "
+                f"{self.smoothness_cutoff_hz:g} Hz, on the 1 kHz tool-tip record before third "
+                "finite differences")
+
+
+def quick_config(seed: int = 0) -> ProtocolConfig:
+    """The reduced protocol (CI): 1 user, 1 trial, one lobe per lemniscate (about half the path)."""
+    return ProtocolConfig(users=1, trials=1, seed=seed, path=PathConfig(lobes_per_lemniscate=1))
+
+
+@dataclass(frozen=True)
+class TrialTask:
+    """One trial to run (picklable: sent to a worker process)."""
+
+    scenario: str
+    strategy: str
+    user: int
+    trial: int
+    config: ProtocolConfig
+    series_dir: str | None
+    """Where to write the trial's npz (None: do not write)."""
+
+
+def series_name(scenario: str, strategy: str, user: int, trial: int) -> str:
+    """File name of one trial's time series."""
+    return f"{scenario}-{strategy}-u{user}-t{trial}.npz"
+
+
+def _sim_config(SimConfig, strategy: str, scenario: str, user: UserParams):
+    """SimConfig for a trial: strategy, scenario and the user's hand impedance if supported."""
+    names = {f.name for f in dataclasses.fields(SimConfig)}
+    kw: dict[str, object] = {"strategy": strategy, "scenario": scenario}
+    for key, value in (("hand_stiffness", user.hand_stiffness_n_m),
+                       ("hand_damping", user.hand_damping_ns_m)):
+        if key in names:
+            kw[key] = value
+    return SimConfig(**kw)
+
+
+def _rotation_matrices(hist: dict) -> np.ndarray:
+    if "R_tool" in hist:
+        return np.asarray(hist["R_tool"])
+    q = np.asarray(hist["quat_tool"], dtype=float)  # wxyz
+    w, x, y, z = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def run_trial(task: TrialTask) -> dict[str, object]:
+    """Run one trial; returns its results.csv row (and writes its series if asked)."""
+    from app.sim import SimConfig, Simulation
+
+    cfg = task.config
+    user = draw_user(cfg.population, cfg.seed, task.user)
+    sim_cfg = _sim_config(SimConfig, task.strategy, task.scenario, user)
+    sim = Simulation(sim_cfg)
+    s0 = sim.state
+    T_tool0 = np.asarray(s0.T_base_tool, dtype=float)
+    path = fit_path(T_tool0[:3, 3], T_tool0[:3, :3], cfg.path)
+    hand = hand_trajectory(path, user, cfg.population, trial_rng(cfg.seed, task.user, task.trial),
+                           cfg.dt)
+    targets = handle_targets(hand.p_target, T_tool0, T_TOOL_HANDLE)
+    n = len(targets)
+    for k in range(n):
+        sim.set_hand_target(targets[k])
+        sim.step(1)
+    hist = sim.history(n * cfg.dt)
+    hist = {k: np.asarray(v)[-n:] for k, v in hist.items()}
+    status = str(getattr(sim.state, "status", ""))
+
+    t = hist["t"]
+    ns = hist["ns"]
+    p_tool = hist["p_tool"]
+    reference = path.polyline()
+    row: dict[str, object] = {
+        "scenario": task.scenario, "strategy": task.strategy, "user": task.user,
+        "trial": task.trial,
+        "ns_range_deg": math.degrees(indices.ns_range(ns)),
+        "constraint_proximity_deg": math.degrees(
+            indices.constraint_proximity(ns, hist["cont_lo"], hist["cont_hi"])),
+        "smoothness": indices.smoothness(t, p_tool, cfg.smoothness_cutoff_hz,
+                                         cfg.smoothness_order),
+        "duration_s": float(t[-1] - t[0] + cfg.dt),
+        "path_length_m": indices.path_length(p_tool),
+        "tracking_rms_mm": 1e3 * indices.tracking_rms(p_tool, reference),
+        "max_joint_limit_excess_deg": math.degrees(
+            indices.joint_limit_excess(hist["q"], JOINT_LIMITS)),
+        "max_rom_prime_excess_deg": math.degrees(
+            indices.interval_excess(ns, hist["romp_lo"], hist["romp_hi"])),
+        "ns0_deg": math.degrees(float(s0.ns0)),
+        "ns_min_deg": math.degrees(float(np.min(ns))),
+        "ns_max_deg": math.degrees(float(np.max(ns))),
+        "path_scale": path.scale,
+        "reference_length_m": float(path.stroke_lengths().sum()),
+        "final_status": status.replace(",", ";").replace("\n", " "),
+    }
+    if task.series_dir is not None:
+        out = {k: np.asarray(hist[k]) for k in SERIES_KEYS if k in hist}
+        if "R_tool" not in out and "quat_tool" in hist:
+            out["R_tool"] = _rotation_matrices(hist)
+        for k, v in out.items():
+            if k != "t" and v.dtype == np.float64:
+                out[k] = v.astype(np.float32)
+        out["p_target"] = hand.p_target.astype(np.float32)
+        out["p_ref"] = hand.p_ref.astype(np.float32)
+        out["stroke"] = hand.stroke.astype(np.int8)
+        np.savez_compressed(Path(task.series_dir) / series_name(
+            task.scenario, task.strategy, task.user, task.trial), **out)
+    return row
+
+
+def tasks(config: ProtocolConfig, series_dir: Path | None) -> list[TrialTask]:
+    """All trials of ``config`` in results.csv order."""
+    sd = None if series_dir is None else str(series_dir)
+    return [TrialTask(sc, st, u, k, config, sd)
+            for sc in config.scenarios for st in config.strategies
+            for u in range(1, config.users + 1) for k in range(1, config.trials + 1)]
+
+
+def run_all(todo: list[TrialTask], workers: int, progress: bool = True) -> list[dict[str, object]]:
+    """Run ``todo`` on ``workers`` processes (1: in this process); rows in ``todo`` order."""
+    from tqdm import tqdm
+
+    rows: dict[int, dict[str, object]] = {}
+    bar = tqdm(total=len(todo), desc="protocol", unit="trial", disable=not progress,
+               file=sys.stderr)
+    if workers <= 1:
+        for i, task in enumerate(todo):
+            rows[i] = run_trial(task)
+            bar.update(1)
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(run_trial, task): i for i, task in enumerate(todo)}
+            for fut in as_completed(futures):
+                rows[futures[fut]] = fut.result()
+                bar.update(1)
+    bar.close()
+    return [rows[i] for i in range(len(todo))]
+
+
+def _cell(v: object) -> str:
+    if isinstance(v, float):
+        return repr(v)  # exact round trip; inf -> "inf"
+    return str(v)
+
+
+def write_csv(rows: list[dict[str, object]], path: Path) -> None:
+    """results.csv: the :data:`COLUMNS`, floats written exactly (repr)."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([_cell(r[c]) for c in COLUMNS])
+
+
+def read_csv(path: Path) -> list[dict[str, object]]:
+    """Rows of a results.csv, numbers as float/int."""
+    out = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            row: dict[str, object] = {}
+            for k, v in r.items():
+                if k in ("user", "trial"):
+                    row[k] = int(v)
+                elif k in ("scenario", "strategy", "final_status"):
+                    row[k] = v
+                else:
+                    row[k] = float(v)
+            out.append(row)
+    return out
+
+
+def provenance(config: ProtocolConfig, workers: int, wall_s: float) -> dict[str, object]:
+    """Git commit (and whether the tree had changes), seed, command line, workers, wall time."""
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True,
+                                  timeout=10).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ""
+
+    commit = git("rev-parse", "HEAD") or "unknown"
+    dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+    return {"git commit": commit + (" (with uncommitted changes)" if dirty else ""),
+            "seed": config.seed, "command": " ".join(["nso-sim", *sys.argv[1:]]),
+            "workers": workers, "wall time [s]": round(wall_s, 1),
+            "python": sys.version.split()[0], "numpy": np.__version__}
+
+
+def _sim_configs(config: ProtocolConfig) -> dict[str, object]:
+    """asdict(SimConfig) per (scenario, strategy), the hand fields of user 1 shown as an example."""
+    from app.sim import SimConfig
+
+    user = draw_user(config.population, config.seed, 1)
+    out = {}
+    for sc in config.scenarios:
+        for st in config.strategies:
+            c = _sim_config(SimConfig, st, sc, user)
+            out[f"{sc}/{st}"] = (dataclasses.asdict(c) if dataclasses.is_dataclass(c)
+                                 else repr(c))
+    return out
+
+
+def protocol(users: int = 3, trials: int = 3, out: Path = Path("runs/protocol"),
+             workers: int | None = None, seed: int = 0, quick: bool = False) -> None:
+    """Rerun the paper's experiment headless: 3 strategies x 2 scenarios x users x trials.
+
+    Writes DIR/results.csv (one row per trial), DIR/series/*.npz (each trial's 1 kHz record),
+    DIR/report.md (Table I, quartiles of Δ and Δc, Kruskal-Wallis and Bartlett tests, paper vs
+    this run, provenance and configuration), DIR/fig6.png and DIR/fig3.png.
+
+    Args:
+        users: Number of virtual users.
+        trials: Trials per user, strategy and scenario.
+        out: Output directory DIR.
+        workers: Worker processes (default: the number of CPUs).
+        seed: Root seed; the same seed gives the same results.csv whatever the workers.
+        quick: The reduced protocol of the tests: 1 user, 1 trial, one lobe per lemniscate
+            (overrides --users and --trials).
+    """
+    from app.experiment import report
+
+    config = quick_config(seed) if quick else ProtocolConfig(users=users, trials=trials,
+                                                             seed=seed)
+    out = Path(out)
+    series_dir = out / "series"
+    series_dir.mkdir(parents=True, exist_ok=True)
+    todo = tasks(config, series_dir)
+    n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+    t0 = time.perf_counter()
+    rows = run_all(todo, n_workers)
+    wall = time.perf_counter() - t0
+    write_csv(rows, out / "results.csv")
+
+    figures = ["fig6.png"]
+    report.plot_fig6(rows, out / "fig6.png")
+    fig3 = series_dir / series_name("B", "NSO", 1, 1)
+    if fig3.exists():
+        with np.load(fig3) as z:
+            report.plot_fig3(dict(z), out / "fig3.png",
+                             "NSO, scenario B, user 1, trial 1: ns, ROM' and continuity bounds")
+        figures.append("fig3.png")
+    users_table = [dataclasses.asdict(draw_user(config.population, config.seed, u))
+                   for u in range(1, config.users + 1)]
+    full_config = {"protocol": dataclasses.asdict(config), "simulation": _sim_configs(config)}
+    (out / "config.json").write_text(json.dumps(full_config, indent=2, default=str) + "\n")
+    text = report.render_report(rows, full_config, provenance(config, n_workers, wall),
+                                users_table, config.smoothness_filter(),
+                                rom_prime_tol_deg=config.rom_prime_tolerance_deg,
+                                figures=figures)
+    (out / "report.md").write_text(text)
+    print(f"{len(rows)} trials in {wall:.1f} s -> {out}/results.csv, report.md, "
+          + ", ".join(figures))

@@ -1,0 +1,111 @@
+"""The reduced protocol end to end (1 user, 1 trial, one lobe per lemniscate), as in CI.
+
+Asserts the qualitative claims of the paper that the simulation must reproduce (issue 5):
+in A, FOP's Δ < 5° and DP's and NSO's Δ at least twice FOP's; in B, every NSO Δc > dns_sg = 10°;
+NSO's ns never leaves ROM' by more than 3°. Whether DP's smoothness degrades in B (Table I) and
+whether DP and NSO reach Δ > 20° in A is reported, not asserted.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+
+import numpy as np
+import pytest
+
+if importlib.util.find_spec("app.sim") is None:  # only until the simulation lands (issue 3)
+    pytest.skip("app.sim (issue 3) is not there yet", allow_module_level=True)
+
+from app.experiment import report  # noqa: E402
+from app.experiment.runner import (  # noqa: E402
+    COLUMNS,
+    TrialTask,
+    protocol,
+    quick_config,
+    read_csv,
+    run_trial,
+    series_name,
+)
+
+DNS_SG_DEG = 10.0
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("protocol")
+    protocol(out=out, workers=2, seed=0, quick=True)
+    rows = read_csv(out / "results.csv")
+    return out, {(r["scenario"], r["strategy"]): r for r in rows}, rows
+
+
+def test_writes_every_output(run):
+    out, cells, rows = run
+    assert len(rows) == 6 and set(cells) == {(sc, st) for sc in "AB" for st in ("DP", "FOP", "NSO")}
+    assert (out / "results.csv").read_text().splitlines()[0] == ",".join(COLUMNS)
+    for r in rows:
+        assert r["user"] == 1 and r["trial"] == 1
+        assert 5.0 < r["duration_s"] <= 40.0
+        assert r["path_length_m"] > 0.1 and r["tracking_rms_mm"] >= 0.0
+        assert r["max_joint_limit_excess_deg"] >= 0.0
+        assert math.isfinite(r["smoothness"]) and r["smoothness"] > 0
+        with np.load(out / "series" / series_name(r["scenario"], r["strategy"], 1, 1)) as z:
+            for key in ("t", "q", "ns", "ns_des", "romp_lo", "romp_hi", "cont_lo", "cont_hi",
+                        "stiffness", "p_tool", "R_tool", "hand_force"):
+                assert key in z.files, key
+            assert len(z["t"]) == len(z["ns"]) == len(z["p_tool"])
+            assert z["q"].shape[1] == 7 and z["p_tool"].shape[1] == 3
+    text = (out / "report.md").read_text()
+    for needle in ("git commit", "seed", "Table I", "Kruskal-Wallis", "Bartlett",
+                   "Paper vs this run", "cut-off", "## Configuration"):
+        assert needle in text
+    for fig in ("fig6.png", "fig3.png"):
+        assert (out / fig).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_scenario_A_fop_holds_the_elbow_and_the_others_let_it_move(run):
+    _, cells, _ = run
+    fop = cells["A", "FOP"]["ns_range_deg"]
+    assert fop < 5.0
+    for st in ("DP", "NSO"):
+        assert cells["A", st]["ns_range_deg"] >= 2.0 * fop, st
+
+
+def test_scenario_B_nso_keeps_its_distance_from_the_continuity_bounds(run):
+    _, cells, _ = run
+    assert cells["B", "NSO"]["constraint_proximity_deg"] > DNS_SG_DEG
+
+
+def test_nso_stays_in_rom_prime(run):
+    _, cells, _ = run
+    for sc in "AB":
+        assert cells[sc, "NSO"]["max_rom_prime_excess_deg"] <= 3.0, sc
+
+
+def test_same_seed_same_row_in_process_and_in_a_worker(run):
+    """A trial rerun in this process gives exactly the row the worker wrote (CSV round trip)."""
+    _, cells, _ = run
+    row = run_trial(TrialTask("B", "NSO", 1, 1, quick_config(0), None))
+    written = cells["B", "NSO"]
+    for key in COLUMNS:
+        if isinstance(written[key], float):
+            assert float(row[key]) == written[key], key
+        else:
+            assert str(row[key]) == str(written[key]), key
+
+
+def test_report_the_claims_not_forced(run, record_property, capsys):
+    """Reported only: DP's smoothness in B (Table I) and Δ > 20° for DP and NSO in A."""
+    _, cells, rows = run
+    s = {k: cells[k]["smoothness"] for k in cells}
+    lines = [f"S(B): DP {s['B', 'DP']:.0f}, FOP {s['B', 'FOP']:.0f}, NSO {s['B', 'NSO']:.0f}; "
+             f"DP degrades in B (> 1.5x the others): "
+             f"{s['B', 'DP'] > 1.5 * max(s['B', 'FOP'], s['B', 'NSO'])}"]
+    for st in ("DP", "NSO"):
+        d = cells["A", st]["ns_range_deg"]
+        lines.append(f"Δ(A, {st}) = {d:.1f}° (paper > 20°: {d > 20.0})")
+    for c in report.claims(rows):
+        lines.append(f"{c.claim}: {c.this_run} -> {c.holds}")
+    with capsys.disabled():
+        print("\n" + "\n".join(lines))
+    record_property("claims", "; ".join(lines))
