@@ -1,0 +1,169 @@
+"""The MuJoCo scene of the KUKA LWR4+ with its instrument, built in code from the URDF.
+
+One robot description serves both sides: the browser draws ``robot_description/lwr4plus.urdf``
+(visual meshes), MuJoCo loads the same file (collision primitives only) and this module edits it
+with :class:`mujoco.MjSpec`:
+
+- joints ``joint1..7`` (hinges; ranges, damping and Coulomb friction from the URDF, armature
+  added here), torque motors ``actuator1..7`` (``gear 1``, ctrl = force range = ±TORQUE_LIMITS
+  [N m]), sites ``flange``, ``handle``, ``tool_tip`` on ``link7`` (at the DH flange frame,
+  ``T_FLANGE_HANDLE`` and ``T_FLANGE_TOOL``), keyframe ``home``;
+- a floor plane, a light, optionally a static surgical microscope (``obstacle=True``);
+- timestep 1 ms, ``implicitfast``; no ``gravcomp`` anywhere: gravity is the controller's job, it
+  must command it through the motors (``qfrc_bias`` at zero velocity).
+
+Bodies: ``base`` (kept as a static body so that its 2 kg counts in ``body_mass``), ``link1..7``.
+The URDF's fixed links (``flange``, ``instrument``, ``handle``, ``tool_tip``) are fused into
+``link7``: the instrument's 0.2 kg is part of ``link7``'s inertia in MuJoCo (0.45 kg in all).
+Contacts: every collision geom collides with the floor, the microscope and every non-adjacent
+link; parent-child pairs are filtered by MuJoCo (``filterparent``), and geoms of static bodies
+(base, floor, microscope) never collide with each other.
+
+Conventions: SI units (m, rad, kg, N m), world frame = robot base frame (+z up), wxyz quaternions.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from app.kinematics import T_FLANGE_HANDLE, T_FLANGE_TOOL, TORQUE_LIMITS
+
+URDF_PATH: Path = Path(__file__).resolve().parent.parent / "robot_description" / "lwr4plus.urdf"
+"""The generated robot description (``python robot_description/generate.py`` rewrites it)."""
+
+JOINT_NAMES: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 8))
+ACTUATOR_NAMES: tuple[str, ...] = tuple(f"actuator{i}" for i in range(1, 8))
+SITE_NAMES: tuple[str, ...] = ("flange", "handle", "tool_tip")
+
+HOME_QPOS: tuple[float, ...] = (0.0, 0.6, 0.0, -1.2, 0.0, 0.7, 0.0)
+"""Keyframe ``home`` [rad]: elbow up, the instrument pointing down and forward (-x)."""
+
+TIMESTEP = 0.001  # [s]
+JOINT_ARMATURE: tuple[float, ...] = (0.05, 0.05, 0.03, 0.03, 0.02, 0.01, 0.01)
+"""Reflected rotor inertia per joint [kg m^2] (plausible, not identified; steadies 1 ms steps)."""
+# Joint damping 0.15 N m s/rad and frictionloss 0.3 N m come from the URDF <dynamics> (generate.py).
+
+# --- The obstacle (a surgical microscope head on a floor stand) ---------------------------------
+MICROSCOPE_POS: tuple[float, float, float] = (-0.30, 0.28, 0.78)
+"""Default centre of the microscope head [m] in the world frame: the controller engineer's knob
+(change it here or pass ``obstacle_pose`` to :func:`build_model`). At ``home`` the head is beside
+and above the elbow (closest arm geom, link4's elbow housing, 0.14 m away); the horizontal arm
+runs +y to a floor column 0.55 m from the head."""
+MICROSCOPE_HEAD_RADIUS = 0.09  # [m], vertical cylinder
+MICROSCOPE_HEAD_HALF_HEIGHT = 0.08  # [m]
+MICROSCOPE_STAND_OFFSET_Y = 0.55  # stand column, +y from the head [m]
+
+
+def home_qpos() -> np.ndarray:
+    """A fresh copy of the ``home`` joint angles q ∈ R^7 [rad]."""
+    return np.array(HOME_QPOS, dtype=float)
+
+
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of the rotation matrix R ∈ SO(3)."""
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R, dtype=float).ravel())
+    return quat
+
+
+def _add_site(body: mujoco.MjsBody, name: str, T_body_site: np.ndarray, rgba) -> None:
+    site = body.add_site(name=name)
+    site.pos = np.asarray(T_body_site, dtype=float)[:3, 3]
+    site.quat = _quat_wxyz(np.asarray(T_body_site, dtype=float)[:3, :3])
+    site.size = [0.006, 0.006, 0.006]
+    site.rgba = rgba
+
+
+def _add_microscope(spec: mujoco.MjSpec, pos: tuple[float, float, float]) -> None:
+    """Static body ``microscope``: head (geom ``microscope``), arm, floor stand (collidable)."""
+    x, y, z = (float(v) for v in pos)
+    body = spec.worldbody.add_body(name="microscope", pos=[x, y, z])
+    body.fuse = 0  # keep it a body (static bodies are fused into the world by default for URDF)
+    grey = [0.85, 0.86, 0.88, 1.0]
+    body.add_geom(
+        name="microscope",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[MICROSCOPE_HEAD_RADIUS, MICROSCOPE_HEAD_HALF_HEIGHT, 0.0],
+        rgba=grey,
+    )
+    top = MICROSCOPE_HEAD_HALF_HEIGHT + 0.04  # arm height above the head centre [m]
+    dy = MICROSCOPE_STAND_OFFSET_Y
+    body.add_geom(
+        name="microscope_arm",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.03, 0.5 * dy, 0.03],
+        pos=[0.0, 0.5 * dy, top],
+        rgba=grey,
+    )
+    column = 0.5 * (z + top)  # half-height of the floor column [m]
+    body.add_geom(
+        name="microscope_stand",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.04, column, 0.0],
+        pos=[0.0, dy, top - column],
+        rgba=grey,
+    )
+
+
+def build_spec(
+    obstacle: bool = False, obstacle_pose: tuple[float, float, float] | None = None
+) -> mujoco.MjSpec:
+    """The editable scene (see :func:`build_model`); compile with ``spec.compile()``."""
+    spec = mujoco.MjSpec.from_file(str(URDF_PATH))  # URDF: discardvisual, fusestatic default on
+    spec.modelname = "lwr4plus_scene"
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.body("base").fuse = 0  # keep the base as a body (else it is fused into the world)
+
+    for i, name in enumerate(JOINT_NAMES):
+        joint = spec.joint(name)
+        joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        joint.armature = JOINT_ARMATURE[i]
+        motor = spec.add_actuator(name=ACTUATOR_NAMES[i], target=name)
+        motor.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        motor.set_to_motor()
+        motor.gear = [1.0, 0, 0, 0, 0, 0]
+        motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        motor.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        motor.ctrlrange = [-TORQUE_LIMITS[i], TORQUE_LIMITS[i]]
+        motor.forcerange = [-TORQUE_LIMITS[i], TORQUE_LIMITS[i]]
+
+    # Sites in the URDF's fixed frames; fusing moves them into link7 unchanged.
+    _add_site(spec.body("flange"), "flange", np.eye(4), [0.2, 0.2, 0.9, 1.0])
+    _add_site(spec.body("flange"), "handle", T_FLANGE_HANDLE, [0.2, 0.9, 0.2, 1.0])
+    _add_site(spec.body("flange"), "tool_tip", T_FLANGE_TOOL, [0.9, 0.2, 0.2, 1.0])
+
+    world = spec.worldbody
+    world.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 0.05],  # infinite plane
+        rgba=[0.55, 0.57, 0.6, 1.0],
+    )
+    world.add_light(name="top", pos=[0.0, -0.5, 3.0], dir=[0.0, 0.15, -1.0])
+    if obstacle:
+        _add_microscope(spec, MICROSCOPE_POS if obstacle_pose is None else obstacle_pose)
+
+    spec.add_key(name="home", qpos=list(HOME_QPOS))
+    return spec
+
+
+def build_model(
+    obstacle: bool = False, obstacle_pose: tuple[float, float, float] | None = None
+) -> mujoco.MjModel:
+    """Compile the whole scene: LWR4+ with instrument, floor, light, optional microscope.
+
+    Args:
+        obstacle: add the static collidable body ``microscope`` (geoms ``microscope`` = head,
+            ``microscope_arm``, ``microscope_stand``).
+        obstacle_pose: centre of the microscope head (x, y, z) [m] in the world frame; None uses
+            :data:`MICROSCOPE_POS`. Ignored unless ``obstacle``.
+
+    Returns:
+        The compiled model: nq = nv = nu = 7, ``qpos`` order = :data:`JOINT_NAMES`, ctrl = joint
+        torques [N m] in :data:`ACTUATOR_NAMES` order, keyframe ``home``.
+    """
+    return build_spec(obstacle, obstacle_pose).compile()
