@@ -1,0 +1,93 @@
+"""Trials -> CSV, one row per trial, for spreadsheets and the experiment's analysis scripts.
+
+Columns (:data:`CSV_COLUMNS`): ``trainee, exercise``, the results.csv columns (``scenario,
+strategy, user, trial, ns_range_deg, ...``; ``user`` repeats the trainee's name and ``trial``
+is :attr:`Trial.number`), the other training scores (``time_s, tracking_max_mm, ...``),
+``passed`` (``true``/``false``), ``started_at, ended_at`` (ISO 8601 UTC), then provenance
+(``trial_id, git_commit, seed, app_version``). A missing score is an empty cell; numbers are
+written with the shortest text that reads back as the same float. Scores the storage does not
+know by name are not exported (they stay in the database's JSON). With no trials the file has
+just the header.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TextIO
+
+from app.training.records import KNOWN_SCORES, RESULTS_COLUMNS, Trial, time_to_text
+
+CSV_COLUMNS: tuple[str, ...] = (
+    ("trainee", "exercise")
+    + RESULTS_COLUMNS
+    + tuple(name for name in KNOWN_SCORES if name not in RESULTS_COLUMNS)
+    + ("passed", "started_at", "ended_at", "trial_id", "git_commit", "seed", "app_version")
+)
+
+
+def _cell(value: object) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def trial_row(trial: Trial) -> dict[str, str]:
+    """The CSV cells of one trial, by column name."""
+    data = trial.data
+    row: dict[str, object] = {
+        "trainee": trial.trainee,
+        "exercise": data.exercise,
+        "scenario": data.scenario,
+        "strategy": data.strategy,
+        "user": trial.trainee,
+        "trial": trial.number,
+        "passed": data.passed,
+        "started_at": time_to_text(data.started_at),
+        "ended_at": time_to_text(data.ended_at),
+        "trial_id": trial.id,
+        "git_commit": data.git_commit,
+        "seed": data.seed,
+        "app_version": trial.app_version,
+    }
+    row.update({name: data.scores.get(name) for name in KNOWN_SCORES})
+    return {name: _cell(row[name]) for name in CSV_COLUMNS}
+
+
+def write_csv(trials: Iterable[Trial], out: TextIO) -> int:
+    """Write the header and one row per trial to the text file ``out``; return the row count."""
+    writer = csv.DictWriter(out, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    count = 0
+    for trial in trials:
+        writer.writerow(trial_row(trial))
+        count += 1
+    return count
+
+
+def write_csv_file(trials: Iterable[Trial], path: str | os.PathLike[str]) -> int:
+    """Like :func:`write_csv`, to the file ``path``, replaced atomically (a reader never sees a
+    half-written file) and created readable by its owner only (trainee data is personal)."""
+    path = Path(path).expanduser()
+    if path.is_dir():
+        raise ValueError(f"cannot export to {str(path)!r}: it is a directory")
+    if not path.parent.is_dir():
+        raise ValueError(f"cannot export to {str(path)!r}: no directory {str(path.parent)!r}")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as out:
+            count = write_csv(trials, out)
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return count

@@ -1,0 +1,54 @@
+"""A trial's recorded time series <-> compressed bytes, without pickle.
+
+The format (``FORMAT = "npz"``) is NumPy's own ``.npz``: a deflate-compressed zip archive with
+one ``NAME.npy`` member per array, so a stored series can be read with nothing but
+``numpy.load(io.BytesIO(blob))``. Arrays of Python objects are refused (they would need pickle)
+and decoding never unpickles, so a hostile database cannot run code.
+"""
+
+from __future__ import annotations
+
+import io
+import zipfile
+from collections.abc import Mapping
+
+import numpy as np
+
+FORMAT = "npz"
+_MAX_KEY = 200
+
+
+def encode_series(series: Mapping[str, np.ndarray]) -> bytes:
+    """The ``.npz`` bytes of ``series`` (name -> array; shapes and dtypes kept exactly).
+
+    ValueError for a name that is empty, too long or contains ``/``, ``\\`` or a NUL, and for
+    arrays that hold Python objects.
+    """
+    if not isinstance(series, Mapping):
+        raise ValueError(f"series must be a mapping of str to array, got {type(series).__name__}")
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
+        for name, value in series.items():
+            if (
+                not isinstance(name, str)
+                or not name
+                or len(name) > _MAX_KEY
+                or any(c in name for c in "/\\\0")
+            ):
+                raise ValueError(
+                    f"series name must be 1-{_MAX_KEY} characters without / \\ or NUL: {name!r}"
+                )
+            array = np.asanyarray(value)
+            if array.dtype.hasobject:
+                raise ValueError(f"series {name!r} has dtype {array.dtype}, which needs pickle")
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asarray(array), allow_pickle=False)
+    return buffer.getvalue()
+
+
+def decode_series(blob: bytes, fmt: str = FORMAT) -> dict[str, np.ndarray]:
+    """The inverse of :func:`encode_series` (ValueError for an unknown format)."""
+    if fmt != FORMAT:
+        raise ValueError(f"unknown series format {fmt!r} (this nso-sim reads {FORMAT!r})")
+    with np.load(io.BytesIO(bytes(blob)), allow_pickle=False) as npz:
+        return {name: npz[name] for name in npz.files}
