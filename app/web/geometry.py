@@ -1,0 +1,254 @@
+"""Pure geometry for the browser overlays: the elbow circle, arcs on it, ticks, colours, poses.
+
+Everything here is a function of numpy arrays (no viser), so it is unit-tested on its own.
+Conventions (written once for the web package): radians inside, degrees only in labels; wxyz
+quaternions; ``T_a_b`` is the 4x4 pose of frame b in frame a; the world frame is the robot's
+base frame (+Z up).
+
+The elbow circle (NSO-METHOD.md section 2, step 3): for shoulder s, wrist w, L = |w - s| and
+u = (w - s) / L, the elbow lies on a circle centred on the shoulder-wrist axis at
+``c = s + D_SE cos(b) u`` with radius ``r = D_SE sin(b)``, where
+``cos b = (D_SE² + L² - D_EW²) / (2 D_SE L)``; the point at null-space angle ns is
+``c + r (cos ns u_cos + sin ns u_sin)`` with ``u_sin = unit(z0 × (w - s))`` and
+``u_cos = unit((w - s) × u_sin)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from app.kinematics import D_EW, D_SE
+
+Arc = tuple[float, float]
+"""An arc of the circle as (lo, hi) in [rad], lo <= hi; hi may exceed pi (an arc through ±pi)."""
+
+TWO_PI = 2.0 * math.pi
+_Z0 = np.array([0.0, 0.0, 1.0])
+
+
+class ElbowCircle(NamedTuple):
+    """The circle on which the elbow can move while the wrist and shoulder stay fixed."""
+
+    centre: np.ndarray
+    """(3,) centre [m], in the base frame."""
+    radius: float
+    """Radius [m]."""
+    axis: np.ndarray
+    """(3,) unit shoulder -> wrist direction (the circle's normal)."""
+    u_cos: np.ndarray
+    """(3,) unit vector from the centre towards the elbow at ns = 0."""
+    u_sin: np.ndarray
+    """(3,) unit vector from the centre towards the elbow at ns = +pi/2."""
+
+
+def elbow_circle(shoulder: np.ndarray, wrist: np.ndarray, d_se: float = D_SE,
+                 d_ew: float = D_EW) -> ElbowCircle:
+    """The elbow circle for a shoulder and wrist position (3-vectors [m]).
+
+    Raises ValueError where ns is undefined: the wrist straight above or below the shoulder
+    (w - s parallel to z0), or a shoulder-wrist distance L outside |d_se - d_ew| < L < d_se + d_ew.
+    """
+    s = np.asarray(shoulder, dtype=float)
+    x = np.asarray(wrist, dtype=float) - s
+    length = float(np.linalg.norm(x))
+    if not (abs(d_se - d_ew) < length < d_se + d_ew):
+        raise ValueError(f"shoulder-wrist distance {length:.4f} m is out of reach")
+    axis = x / length
+    z_cross = np.cross(_Z0, x)
+    n = float(np.linalg.norm(z_cross))
+    if n < 1e-9 * length:
+        raise ValueError("the wrist is straight above or below the shoulder (ns undefined)")
+    u_sin = z_cross / n
+    u_cos = np.cross(x, u_sin)
+    u_cos /= np.linalg.norm(u_cos)
+    cos_b = (d_se**2 + length**2 - d_ew**2) / (2.0 * d_se * length)
+    cos_b = min(1.0, max(-1.0, cos_b))
+    sin_b = math.sqrt(max(0.0, 1.0 - cos_b**2))
+    return ElbowCircle(s + d_se * cos_b * axis, d_se * sin_b, axis, u_cos, u_sin)
+
+
+def circle_point(circle: ElbowCircle, ns: float | np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Point(s) at null-space angle ns [rad] (scalar -> (3,), (N,) -> (N, 3)).
+
+    ``scale`` multiplies the radius (to draw concentric bands just outside the circle).
+    """
+    ns_arr = np.asarray(ns, dtype=float)
+    c, s = np.cos(ns_arr)[..., None], np.sin(ns_arr)[..., None]
+    return circle.centre + scale * circle.radius * (c * circle.u_cos + s * circle.u_sin)
+
+
+def ns_of_point(circle: ElbowCircle, point: np.ndarray) -> float:
+    """The null-space angle [rad] of a point projected on the circle's plane."""
+    d = np.asarray(point, dtype=float) - circle.centre
+    return math.atan2(float(d @ circle.u_sin), float(d @ circle.u_cos))
+
+
+def arc_polyline(circle: ElbowCircle, lo: float, hi: float, scale: float = 1.0,
+                 max_step: float = math.radians(3.0)) -> np.ndarray:
+    """(N, 3) points along the arc from lo to hi [rad] (N >= 2, steps <= max_step)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError("arc bounds must be finite")
+    if hi < lo:
+        raise ValueError(f"arc with hi < lo: ({lo}, {hi})")
+    n = max(2, int(math.ceil((hi - lo) / max_step)) + 1)
+    return circle_point(circle, np.linspace(lo, hi, n), scale)
+
+
+def arcs_segments(circle: ElbowCircle, arcs: Sequence[Arc], scale: float = 1.0,
+                  max_step: float = math.radians(3.0)) -> np.ndarray:
+    """(M, 2, 3) line segments tracing every arc (M = 0 for no arcs)."""
+    parts = []
+    for lo, hi in arcs:
+        if hi - lo <= 1e-12:
+            continue
+        pts = arc_polyline(circle, lo, hi, scale, max_step)
+        parts.append(np.stack([pts[:-1], pts[1:]], axis=1))
+    if not parts:
+        return np.zeros((0, 2, 3))
+    return np.concatenate(parts, axis=0)
+
+
+def complement_arcs(arcs: Sequence[Arc], eps: float = 1e-9) -> list[Arc]:
+    """The arcs of the circle not covered by ``arcs`` (sorted, disjoint, as from feasible_ns).
+
+    ``[]`` -> the whole circle ``[(-pi, pi)]``; the whole circle -> ``[]``. Each returned arc has
+    lo in [-pi, pi) and hi <= lo + 2 pi (an arc through ±pi is one arc with hi > pi).
+    """
+    if not arcs:
+        return [(-math.pi, math.pi)]
+    ordered = sorted((float(lo), float(hi)) for lo, hi in arcs)
+    gaps: list[Arc] = []
+    for (_, hi_a), (lo_b, _) in zip(ordered, ordered[1:], strict=False):
+        if lo_b - hi_a > eps:
+            gaps.append((hi_a, lo_b))
+    last_hi, first_lo = ordered[-1][1], ordered[0][0] + TWO_PI
+    if first_lo - last_hi > eps:
+        gaps.append((last_hi, first_lo))
+    return sorted((wrap_angle(lo), wrap_angle(lo) + (hi - lo)) for lo, hi in gaps)
+
+
+def tick_segments(circle: ElbowCircle, angles: Sequence[float], inner: float = 0.85,
+                  outer: float = 1.25) -> np.ndarray:
+    """(K, 2, 3) radial ticks at the given angles [rad], from inner to outer x radius."""
+    finite = [a for a in angles if math.isfinite(a)]
+    if not finite:
+        return np.zeros((0, 2, 3))
+    a = np.asarray(finite, dtype=float)
+    return np.stack([circle_point(circle, a, inner), circle_point(circle, a, outer)], axis=1)
+
+
+def wrap_angle(x: float) -> float:
+    """x [rad] wrapped to [-pi, pi)."""
+    w = (x + math.pi) % TWO_PI - math.pi
+    return w - TWO_PI if w >= math.pi else w
+
+
+def deg(x: float, digits: int = 1) -> str:
+    """An angle [rad] as a degree string, wrapped to [-180, 180); '±∞' for infinities."""
+    if math.isinf(x):
+        return "+∞" if x > 0 else "-∞"
+    if not math.isfinite(x):
+        return "n/a"
+    return f"{math.degrees(wrap_angle(x)):.{digits}f}°"
+
+
+def interval_deg(interval: tuple[float, float] | None, digits: int = 1) -> str:
+    """An interval [rad] as '[lo°, hi°]' (lo wrapped, hi = lo + width so it reads as an arc)."""
+    if interval is None:
+        return "none (ns infeasible)"
+    lo, hi = interval
+    if math.isinf(lo) or math.isinf(hi):
+        return "all of (-180°, 180°] (no bound)"
+    lo_w = math.degrees(wrap_angle(lo))
+    return f"[{lo_w:.{digits}f}°, {lo_w + math.degrees(hi - lo):.{digits}f}°]"
+
+
+def gauge_colour(value: float, lo: float, hi: float) -> tuple[int, int, int]:
+    """RGB colour for value in [lo, hi]: green at lo, yellow halfway, red at hi (clamped)."""
+    if not math.isfinite(value):
+        return (128, 128, 128)
+    t = 0.0 if hi <= lo else min(1.0, max(0.0, (value - lo) / (hi - lo)))
+    if t < 0.5:
+        return (int(round(60 + 390 * t)), 200, 60)
+    return (255, int(round(200 - 340 * (t - 0.5))), 60)
+
+
+def gauge_fraction(value: float, lo: float, hi: float) -> float:
+    """Position of value in [lo, hi] as a percentage in [0, 100] (for a progress bar)."""
+    if not math.isfinite(value) or hi <= lo:
+        return 0.0
+    return 100.0 * min(1.0, max(0.0, (value - lo) / (hi - lo)))
+
+
+# --- poses ---------------------------------------------------------------------------------------
+
+def wxyz_from_matrix(rot: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z), w >= 0, of a 3x3 rotation matrix (Shepperd's method)."""
+    m = np.asarray(rot, dtype=float)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
+    out = np.asarray(q)
+    out /= np.linalg.norm(out)
+    return -out if out[0] < 0 else out
+
+
+def matrix_from_wxyz(wxyz: np.ndarray) -> np.ndarray:
+    """3x3 rotation matrix of a quaternion (w, x, y, z) (normalised first)."""
+    w, x, y, z = np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def pose(wxyz: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """4x4 pose from a quaternion and a position; ValueError when non-finite or zero."""
+    q = np.asarray(wxyz, dtype=float)
+    p = np.asarray(position, dtype=float)
+    if q.shape != (4,) or p.shape != (3,):
+        raise ValueError("a pose needs a 4-quaternion and a 3-position")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(p))) or np.linalg.norm(q) < 1e-9:
+        raise ValueError("the pose is not finite")
+    out = np.eye(4)
+    out[:3, :3] = matrix_from_wxyz(q)
+    out[:3, 3] = p
+    return out
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
+    """Spherical interpolation between unit quaternions (shortest path), t in [0, 1]."""
+    a = np.asarray(q0, dtype=float)
+    b = np.asarray(q1, dtype=float)
+    dot = float(a @ b)
+    if dot < 0.0:
+        b, dot = -b, -dot
+    if dot > 0.9995:
+        out = a + t * (b - a)
+        return out / np.linalg.norm(out)
+    theta = math.acos(min(1.0, dot))
+    s = math.sin(theta)
+    return (math.sin((1.0 - t) * theta) * a + math.sin(t * theta) * b) / s
+
+
+def pose_distance(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
+    """(translation [m], rotation angle [rad]) between two 4x4 poses."""
+    dp = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
+    r = T_a[:3, :3].T @ T_b[:3, :3]
+    c = min(1.0, max(-1.0, (np.trace(r) - 1.0) / 2.0))
+    return dp, math.acos(c)

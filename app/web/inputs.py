@@ -1,0 +1,141 @@
+"""The small locked state that viser callbacks write and a session's loop reads.
+
+viser runs callbacks in a thread pool (plain ``def``) or on its event loop (``async def``), and
+only prints their exceptions. So callbacks do nothing but call these methods (a lock held for
+microseconds); the session loop takes a snapshot once per frame and acts on it. Validation that
+needs the simulation (``Simulation.configure``) happens in the loop, which reports refusals.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+
+Mode = Literal["sim", "explorer"]
+Phase = Literal["start", "update", "end"]
+
+
+@dataclass(frozen=True)
+class Grab:
+    """A gizmo held by the user (or released)."""
+
+    held: bool = False
+    """True between drag start and drag end."""
+    value: np.ndarray | None = None
+    """Latest pose (4x4) or point (3,) from the gizmo; None before the first one."""
+    seq: int = 0
+    """Incremented at every grab, so the loop can tell a new grab from a continued one."""
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One frame's view of the inputs."""
+
+    version: int
+    """Incremented by every write (a loop may skip work when it is unchanged)."""
+    mode: Mode = "sim"
+    tool: Grab = Grab()
+    """Explorer: the tool gizmo (4x4 T_base_tool)."""
+    explorer_ns: float | None = None
+    """Explorer: requested ns [rad] (None = keep the current one)."""
+    explorer_gc: tuple[int, int, int] | None = None
+    """Explorer: requested global configuration (None = keep)."""
+    hand: Grab = Grab()
+    """Simulator: the hand gizmo (4x4 T_world_handle)."""
+    elbow: Grab = Grab()
+    """Simulator: the elbow-push gizmo (3-vector point)."""
+
+
+@dataclass
+class Command:
+    """A one-shot request (reset, capture, record, download, ...)."""
+
+    name: str
+    args: dict[str, Any] = field(default_factory=dict)
+
+
+class Inputs:
+    """Thread-safe writers for callbacks; ``take`` for the loop."""
+
+    def __init__(self, mode: Mode = "sim") -> None:
+        self._lock = threading.Lock()
+        self._snap = Snapshot(version=0, mode=mode)
+        self._settings: dict[str, Any] = {}
+        self._commands: list[Command] = []
+
+    def _write(self, **changes: Any) -> None:
+        with self._lock:
+            self._snap = replace(self._snap, **changes, version=self._snap.version + 1)
+
+    def _write_grab(self, which: str, phase: Phase, value: np.ndarray) -> None:
+        with self._lock:
+            grab = _grab(getattr(self._snap, which), phase, value)
+            self._snap = replace(self._snap, **{which: grab}, version=self._snap.version + 1)
+
+    def set_mode(self, mode: Mode) -> None:
+        if mode not in ("sim", "explorer"):
+            raise ValueError(f"unknown mode {mode!r}")
+        self._write(mode=mode)
+
+    def move_tool(self, phase: Phase, T: np.ndarray) -> None:
+        self._write_grab("tool", phase, _finite_pose(T))
+
+    def set_explorer_ns(self, ns: float) -> None:
+        if not math.isfinite(ns):
+            raise ValueError("ns must be finite")
+        self._write(explorer_ns=float(ns))
+
+    def set_explorer_gc(self, gc: tuple[int, int, int]) -> None:
+        if len(gc) != 3 or any(g not in (1, -1) for g in gc):
+            raise ValueError(f"a global configuration is three signs ±1, got {gc!r}")
+        self._write(explorer_gc=tuple(int(g) for g in gc))
+
+    def move_hand(self, phase: Phase, T: np.ndarray) -> None:
+        self._write_grab("hand", phase, _finite_pose(T))
+
+    def move_elbow(self, phase: Phase, point: np.ndarray) -> None:
+        p = np.array(point, dtype=float).reshape(3)
+        if not np.all(np.isfinite(p)):
+            raise ValueError("the elbow point is not finite")
+        self._write_grab("elbow", phase, p)
+
+    def set_setting(self, name: str, value: Any) -> None:
+        """Queue a ``Simulation.configure`` change (the latest value per name wins)."""
+        with self._lock:
+            self._settings[name] = value
+
+    def command(self, name: str, **args: Any) -> None:
+        with self._lock:
+            self._commands.append(Command(name, args))
+
+    def snapshot(self) -> Snapshot:
+        with self._lock:
+            return self._snap
+
+    def take(self) -> tuple[Snapshot, dict[str, Any], list[Command]]:
+        """The current snapshot, and the queued settings and commands (which are cleared)."""
+        with self._lock:
+            settings, self._settings = self._settings, {}
+            commands, self._commands = self._commands, []
+            return self._snap, settings, commands
+
+
+def _grab(prev: Grab, phase: Phase, value: np.ndarray) -> Grab:
+    if phase == "start":
+        return Grab(True, value, prev.seq + 1)
+    if phase == "update":
+        return Grab(prev.held, value, prev.seq)
+    if phase == "end":
+        return Grab(False, value, prev.seq)
+    raise ValueError(f"unknown drag phase {phase!r}")
+
+
+def _finite_pose(T: np.ndarray) -> np.ndarray:
+    T = np.array(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError("the gizmo pose is not a finite 4x4 matrix")
+    return T

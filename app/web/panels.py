@@ -1,0 +1,231 @@
+"""The GUI panels of one view (viser GUI on a server or a client handle).
+
+Callbacks only write ``Inputs`` (app.web.inputs); the session loop applies them and calls the
+``show_*`` / ``refuse`` methods here to update the panels. Degrees at the interface, radians
+inside: every conversion happens in this module.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+import viser.uplot
+
+from app.web import geometry as geo
+from app.web.explorer import GC_OPTIONS, ExplorerPose, gc_label, parse_gc
+from app.web.inputs import Inputs
+
+MODES = {"Hand-guiding (simulation)": "sim", "Null-space explorer (kinematics)": "explorer"}
+MODE_LABELS = {v: k for k, v in MODES.items()}
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A numeric simulator setting shown in the panel."""
+
+    field: str
+    """``Simulation.configure`` keyword (SI units, radians)."""
+    label: str
+    """Panel label (with its display unit)."""
+    scale: float
+    """Display value = scale * SI value (e.g. 180/pi for degrees)."""
+    minimum: float
+    maximum: float
+    step: float
+
+
+DEG = 180.0 / math.pi
+SETTINGS = (
+    Setting("k_min", "Kmin [N·m/rad]", 1.0, 0.0, 500.0, 0.5),
+    Setting("k_max", "Kmax [N·m/rad]", 1.0, 0.0, 500.0, 0.5),
+    Setting("alpha", "alpha [1/rad]", 1.0, 0.0, 500.0, 0.5),
+    Setting("d", "d [deg]", DEG, 0.0, 180.0, 0.5),
+    Setting("dns_sg", "dns_sg [deg]", DEG, 0.0, 90.0, 0.5),
+    Setting("damping", "damping [N·m·s/rad]", 1.0, 0.0, 100.0, 0.1),
+    Setting("hand_stiffness", "hand stiffness [N/m]", 1.0, 10.0, 5000.0, 10.0),
+)
+ROM_WIDTH = Setting("rom_width", "ROM width [deg]", DEG, 1.0, 360.0, 1.0)
+
+
+class Panels:
+    """Every GUI control of a view; ``simulator=False`` builds only the explorer's."""
+
+    def __init__(self, target: viser.ViserServer | viser.ClientHandle, inputs: Inputs,
+                 simulator: bool = True, mode: str = "sim") -> None:
+        gui = target.gui
+        self._target = target
+        self.inputs = inputs
+        self.simulator = simulator
+        self._last_text: dict[str, str] = {}
+        gui.add_markdown("**NSO hands-on simulator** · KUKA LWR4+")
+        self.mode = None
+        if simulator:
+            self.mode = gui.add_dropdown("Mode", tuple(MODES), initial_value=MODE_LABELS[mode])
+            self.mode.on_update(lambda _: inputs.set_mode(MODES[self.mode.value]))
+        self.status = gui.add_markdown("…")
+        self.message = gui.add_markdown("", visible=False)
+        self._message_until = 0.0
+
+        self.explorer = gui.add_folder("Null-space explorer", visible=not simulator
+                                       or mode == "explorer")
+        with self.explorer:
+            self.ns = gui.add_slider("ns [deg]", min=-180.0, max=180.0, step=0.5,
+                                     initial_value=0.0)
+            self.gc = gui.add_dropdown("GC (q2, q4, q6)", GC_OPTIONS, initial_value=GC_OPTIONS[0])
+            self.explorer_text = gui.add_markdown("")
+        self.ns.on_update(lambda _: inputs.set_explorer_ns(math.radians(self.ns.value)))
+        self.gc.on_update(lambda _: inputs.set_explorer_gc(parse_gc(self.gc.value)))
+        if simulator:
+            self._build_simulator(gui, inputs, visible=mode == "sim")
+
+    # --- simulator controls ----------------------------------------------------------------
+
+    def _build_simulator(self, gui, inputs: Inputs, visible: bool) -> None:
+        self.sim_folders = []
+        f = gui.add_folder("Simulation", visible=visible)
+        self.sim_folders.append(f)
+        with f:
+            self.strategy = gui.add_dropdown("Strategy", ("DP", "FOP", "NSO"), initial_value="NSO")
+            self.scenario = gui.add_dropdown("Scenario", ("A", "B"), initial_value="B")
+            self.reset = gui.add_button("Reset")
+            self.elbow_push = gui.add_checkbox("Elbow push gizmo", initial_value=False)
+            self.gauge_k_text = gui.add_markdown("K")
+            self.gauge_k = gui.add_progress_bar(0.0, color="green")
+            self.gauge_f_text = gui.add_markdown("hand force")
+            self.gauge_f = gui.add_progress_bar(0.0, color="green")
+        self.strategy.on_update(lambda _: inputs.set_setting("strategy", self.strategy.value))
+        self.scenario.on_update(lambda _: inputs.command("reset", scenario=self.scenario.value))
+        self.reset.on_click(lambda _: inputs.command("reset", scenario=self.scenario.value))
+        self.elbow_push.on_update(lambda _: inputs.command("elbow_push",
+                                                           on=self.elbow_push.value))
+
+        f = gui.add_folder("ROM and controller", visible=visible, expand_by_default=False)
+        self.sim_folders.append(f)
+        with f:
+            s = ROM_WIDTH
+            self.rom_width = gui.add_slider(s.label, min=s.minimum, max=s.maximum, step=s.step,
+                                            initial_value=20.0)
+            self.capture_lo = gui.add_button("Capture elbow as lower bound")
+            self.capture_hi = gui.add_button("Capture elbow as upper bound")
+            self.rom_text = gui.add_markdown("")
+            self.numbers = {}
+            for s in SETTINGS:
+                self.numbers[s.field] = gui.add_number(s.label, 0.0, min=s.minimum,
+                                                       max=s.maximum, step=s.step)
+        self._bind(self.rom_width, ROM_WIDTH)
+        for s in SETTINGS:
+            self._bind(self.numbers[s.field], s)
+        self.capture_lo.on_click(lambda _: inputs.command("capture", bound="lower"))
+        self.capture_hi.on_click(lambda _: inputs.command("capture", bound="upper"))
+
+        f = gui.add_folder("Live plots (last 10 s)", visible=visible)
+        self.sim_folders.append(f)
+        empty = (np.zeros(2), np.zeros(2))
+        with f:
+            ns_series = (("ns", "#e8e8e8", 2), ("ns_des", "#a0a0ff", 1),
+                         ("ROM' lo", "#ff9620", 1), ("ROM' hi", "#ff9620", 1),
+                         ("ns_i", "#dc2828", 1), ("ns̄_i", "#dc2828", 1))
+            self.plot_ns = gui.add_uplot(
+                (np.zeros(2),) * 7, _series("t [s]", ns_series), title="ns [deg]",
+                scales={"x": {"time": False, "auto": True}}, aspect=1.6)
+            self.plot_k = gui.add_uplot(
+                empty, _series("t [s]", (("K [N·m/rad]", "#40be50", 2),)), title="stiffness K",
+                scales={"x": {"time": False, "auto": True}}, aspect=2.2)
+            self.plot_f = gui.add_uplot(
+                empty, _series("t [s]", (("|F| [N]", "#dc2828", 2),)), title="hand force",
+                scales={"x": {"time": False, "auto": True}}, aspect=2.2)
+
+        f = gui.add_folder("Record", visible=visible, expand_by_default=False)
+        self.sim_folders.append(f)
+        with f:
+            self.record = gui.add_button("Record")
+            self.download = gui.add_button("Download CSV", disabled=True)
+            self.record_text = gui.add_markdown("Not recording.")
+        self.record.on_click(lambda _: inputs.command("record"))
+        self.download.on_click(lambda e: inputs.command("download", client=e.client))
+
+    def _bind(self, handle, s: Setting) -> None:
+        handle.on_update(lambda _: self.inputs.set_setting(s.field, float(handle.value) / s.scale))
+
+    # --- updates from the loop ---------------------------------------------------------------
+
+    def set_mode(self, mode: str) -> None:
+        self.explorer.visible = mode == "explorer"
+        for f in getattr(self, "sim_folders", ()):
+            f.visible = mode == "sim"
+
+    def text(self, handle, key: str, content: str) -> None:
+        """Set a markdown's content only when it changed."""
+        if self._last_text.get(key) != content:
+            self._last_text[key] = content
+            handle.content = content
+
+    def notify(self, text: str, error: bool = True) -> None:
+        """A visible message in the panel for a few seconds (and a notification)."""
+        self.message.content = ("⚠ " if error else "") + text
+        self.message.visible = True
+        self._message_until = time.monotonic() + 6.0
+        clients = (self._target.get_clients().values()
+                   if isinstance(self._target, viser.ViserServer) else (self._target,))
+        for c in clients:
+            try:
+                c.add_notification("Refused" if error else "Note", text, auto_close_seconds=6.0,
+                                   color="red" if error else "blue")
+            except Exception:  # a client closing meanwhile
+                pass
+
+    def tick(self) -> None:
+        """Expire the message line."""
+        if self.message.visible and time.monotonic() > self._message_until:
+            self.message.visible = False
+
+    def show_explorer(self, pose: ExplorerPose) -> None:
+        arcs = ", ".join(geo.interval_deg(a) for a in pose.feasible) or "none"
+        lines = [f"**ns** {geo.deg(pose.ns)} · **GC** {gc_label(pose.gc)}",
+                 f"**continuity interval** {geo.interval_deg(pose.continuity)}",
+                 f"**feasible arcs** {arcs}"]
+        if pose.warning:
+            lines.append(f"⚠ {pose.warning}")
+        if pose.error:
+            lines.append(f"⚠ **{pose.error}**")
+        self.text(self.explorer_text, "explorer", "  \n".join(lines))
+        if not self.simulator:
+            self.text(self.status, "status", "Drag the gizmo on the tool; move the ns slider.")
+
+    def sync_explorer(self, ns: float, gc: tuple[int, int, int]) -> None:
+        """Put the explorer controls at (ns, gc) (fires their callbacks: idempotent)."""
+        self.ns.value = math.degrees(geo.wrap_angle(ns))
+        self.gc.value = gc_label(gc)
+
+    def sync_settings(self, config) -> None:
+        """Show the applied configuration's values (after a change or a refusal)."""
+        for s in (*SETTINGS, ROM_WIDTH):
+            value = getattr(config, s.field, None)
+            handle = self.rom_width if s is ROM_WIDTH else self.numbers[s.field]
+            if value is not None and math.isfinite(value):
+                shown = round(float(value) * s.scale, 6)
+                if abs(float(handle.value) - shown) > 1e-6:
+                    handle.value = shown
+        strategy = getattr(config, "strategy", None)
+        if strategy is not None and self.strategy.value != strategy:
+            self.strategy.value = strategy
+
+    def show_gauges(self, k: float, k_lo: float, k_hi: float, force: float,
+                    f_max: float) -> None:
+        self.gauge_k.value = round(geo.gauge_fraction(k, k_lo, k_hi), 1)
+        self.gauge_k.color = geo.gauge_colour(k, k_lo, k_hi)
+        self.text(self.gauge_k_text, "k", f"**K** {k:.1f} N·m/rad (Kmin {k_lo:g}, Kmax {k_hi:g})")
+        self.gauge_f.value = round(geo.gauge_fraction(force, 0.0, f_max), 1)
+        self.gauge_f.color = geo.gauge_colour(force, 0.0, f_max)
+        self.text(self.gauge_f_text, "f", f"**hand force** {force:.1f} N (of {f_max:g} N)")
+
+
+def _series(x_label: str, ys) -> tuple[viser.uplot.Series, ...]:
+    out = [viser.uplot.Series(label=x_label)]
+    for label, colour, width in ys:
+        out.append(viser.uplot.Series(label=label, stroke=colour, width=width))
+    return tuple(out)

@@ -1,0 +1,146 @@
+"""The 3D scene of one view: the LWR4+ from its URDF, floor, obstacle, gizmos and overlay.
+
+A view's ``target`` is a ``viser.ViserServer`` (one scene for every tab: ``--shared``) or a
+``viser.ClientHandle`` (a per-tab scene). Node names: ``/robot`` (the URDF), ``/hand`` (the hand
+gizmo on the instrument's handle), ``/elbow_push`` (optional elbow gizmo), ``/tool`` (the
+explorer's gizmo on the tool tip), ``/overlay`` (the elbow circle), ``/microscope``, ``/floor``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import viser
+from viser.extras import ViserUrdf
+
+from app import kinematics as kin
+from app import model
+from app.web import geometry as geo
+from app.web.overlays import ElbowOverlay
+
+ROBOT_ROOT = "/robot"
+
+
+class FastUrdf(ViserUrdf):
+    """ViserUrdf with a closed-form ``update_cfg``: ~0.1 ms instead of ~1.5 ms per call.
+
+    ViserUrdf recomputes every joint's transform through yourdfpy's scene graph. For a chain of
+    revolute and fixed joints, ``T_parent_child = origin · Rot(axis, q)``: the position is the
+    origin's, and only revolute joints' orientations change. This relies on ViserUrdf 1.1.1's
+    private ``_joint_map_values`` / ``_joint_frames`` (one frame per joint, same order).
+    """
+
+    def __init__(self, target, urdf_path: Path, root_node_name: str = ROBOT_ROOT) -> None:
+        super().__init__(target, Path(urdf_path), root_node_name=root_node_name)
+        self._names = self.get_actuated_joint_names()
+        self._fast: list[tuple[object, int, np.ndarray, np.ndarray]] = []
+        for joint, frame in zip(self._joint_map_values, self._joint_frames, strict=True):
+            origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, float)
+            index = self._names.index(joint.name) if joint.name in self._names else -1
+            if index >= 0 and joint.type not in ("revolute", "continuous"):
+                raise ValueError(f"FastUrdf supports revolute and fixed joints, not {joint.type}")
+            axis = np.asarray(joint.axis if joint.axis is not None else (1, 0, 0), float)
+            self._fast.append((frame, index, geo.wxyz_from_matrix(origin[:3, :3]),
+                               axis / np.linalg.norm(axis)))
+            frame.position = origin[:3, 3]
+
+    def update_cfg(self, configuration: np.ndarray) -> None:
+        q = np.asarray(configuration, dtype=float)
+        for frame, index, q_origin, axis in self._fast:
+            if index < 0:
+                frame.wxyz = q_origin
+                continue
+            h = 0.5 * float(q[index])
+            frame.wxyz = _qmul(q_origin, (math.cos(h), *(math.sin(h) * axis)))
+
+
+def _qmul(a, b) -> tuple[float, float, float, float]:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+def set_pose(handle, T: np.ndarray) -> None:
+    """Place a scene node at a 4x4 pose."""
+    handle.wxyz = geo.wxyz_from_matrix(T[:3, :3])
+    handle.position = T[:3, 3]
+
+
+class RobotScene:
+    """Robot, floor, obstacle, gizmos and the elbow overlay on one scene (server or client)."""
+
+    def __init__(self, target: viser.ViserServer | viser.ClientHandle,
+                 urdf_path: Path = model.URDF_PATH, obstacle: bool = True,
+                 sim_gizmos: bool = True) -> None:
+        scene = target.scene
+        self.target = target
+        scene.add_grid("/floor", width=4.0, height=4.0, cell_size=0.1, section_size=0.5,
+                       plane_color=(235, 235, 238), plane_opacity=0.6)
+        self.robot = FastUrdf(target, urdf_path)
+        self.q_shown = np.full(7, np.nan)
+        self.microscope = _add_microscope(scene) if obstacle else None
+        self.tool = scene.add_transform_controls("/tool", scale=0.18, line_width=3.0,
+                                                 depth_test=False, visible=False)
+        self.hand = self.elbow_push = None
+        if sim_gizmos:
+            self.hand = scene.add_transform_controls("/hand", scale=0.18, line_width=3.0,
+                                                     depth_test=False)
+            self.elbow_push = scene.add_transform_controls(
+                "/elbow_push", scale=0.12, disable_rotations=True, depth_test=False,
+                visible=False)
+        self.overlay = ElbowOverlay(scene)
+        self.force = scene.add_line_segments("/hand_force", np.zeros((1, 2, 3)), (255, 0, 0),
+                                             thickness=0.008, visible=False)
+
+    def show_q(self, q: np.ndarray, tol: float = 1e-6) -> bool:
+        """Draw the arm at q [rad]; False (nothing sent) when it moved less than ``tol``."""
+        q = np.asarray(q, dtype=float)
+        if np.all(np.abs(q - self.q_shown) <= tol):
+            return False
+        self.robot.update_cfg(q)
+        self.q_shown = q.copy()
+        return True
+
+    def show_hand_force(self, T_base_handle: np.ndarray, force: np.ndarray | None,
+                        colour: tuple[int, int, int], scale: float = 0.01) -> None:
+        """An arrow-like segment from the handle along the hand force (scale [m/N])."""
+        if force is None or not np.all(np.isfinite(force)) or np.linalg.norm(force) < 0.05:
+            self.force.visible = False
+            return
+        p = T_base_handle[:3, 3]
+        self.force.points = np.array([[p, p + scale * np.asarray(force)]], dtype=np.float32)
+        self.force.colors = np.array(colour, dtype=np.uint8)
+        self.force.visible = True
+
+    def set_mode(self, explorer: bool) -> None:
+        """Explorer mode: the tool gizmo; simulation mode: the hand gizmo."""
+        self.tool.visible = explorer
+        if self.hand is not None:
+            self.hand.visible = not explorer
+        if explorer and self.elbow_push is not None:
+            self.elbow_push.visible = False
+
+
+def _add_microscope(scene) -> viser.SceneNodeHandle:
+    """The scenario-B microscope (head, arm, stand) as drawn from app.model's constants."""
+    x, y, z = model.MICROSCOPE_POS
+    r, hh = model.MICROSCOPE_HEAD_RADIUS, model.MICROSCOPE_HEAD_HALF_HEIGHT
+    dy = model.MICROSCOPE_STAND_OFFSET_Y
+    top = hh + 0.04
+    grey = (215, 218, 224)
+    root = scene.add_frame("/microscope", show_axes=False, position=(x, y, z))
+    scene.add_cylinder("/microscope/head", radius=r, height=2 * hh, color=grey)
+    scene.add_box("/microscope/arm", color=grey, dimensions=(0.06, dy, 0.06),
+                  position=(0.0, 0.5 * dy, top))
+    column = z + top
+    scene.add_cylinder("/microscope/stand", radius=0.04, height=column, color=grey,
+                       position=(0.0, dy, top - 0.5 * column))
+    return root
+
+
+def T_base_tool_of(q: np.ndarray) -> np.ndarray:
+    """4x4 tool-tip pose for joint angles q."""
+    return kin.forward_kinematics(q) @ kin.T_FLANGE_TOOL

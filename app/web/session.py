@@ -1,0 +1,166 @@
+"""One session: a view (scene + panels) and the loop thread that drives it.
+
+The loop wakes ``fps`` times per second; each frame it takes the inputs (app.web.inputs), runs
+the explorer or advances the simulation to wall-clock time, and publishes the frame inside
+``target.atomic()`` (then flushes, so the frame leaves without waiting for viser's window).
+Explorer mode is purely kinematic; simulator mode lives in app.web.simloop.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+import viser
+
+from app import model
+from app.web import geometry as geo
+from app.web.explorer import Explorer, ExplorerPose
+from app.web.inputs import Inputs, Snapshot
+from app.web.overlays import OverlayData
+from app.web.panels import Panels
+from app.web.scene import RobotScene, set_pose
+
+
+class Session:
+    """A view on ``target`` (a server: shared by every tab; a client: one tab) and its loop."""
+
+    def __init__(self, target: viser.ViserServer | viser.ClientHandle, *,
+                 simulator: bool = True, fps: float = 60.0,
+                 urdf_path: Path = model.URDF_PATH, sim_factory=None,
+                 q_start: np.ndarray | None = None) -> None:
+        self.target = target
+        self.fps = fps
+        mode = "sim" if simulator else "explorer"
+        self.inputs = Inputs(mode=mode)
+        self.sim_loop = None
+        with target.atomic():
+            self.scene = RobotScene(target, urdf_path, obstacle=simulator,
+                                    sim_gizmos=simulator)
+            self.panels = Panels(target, self.inputs, simulator=simulator, mode=mode)
+        q0 = model.home_qpos() if q_start is None else np.asarray(q_start, float)
+        self.explorer = Explorer(q0)
+        self._bind_gizmos()
+        if simulator:
+            from app.web.simloop import SimLoop
+
+            self.sim_loop = SimLoop(self, sim_factory)
+        self._mode = None
+        self._explorer_version = -1
+        self._stale_tool = None
+        self.frames = 0
+        """Frames published so far (for tests)."""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="nso-session", daemon=True)
+        self._thread.start()
+
+    def _bind_gizmos(self) -> None:
+        inputs = self.inputs
+
+        @self.scene.tool.on_update
+        async def _(event) -> None:
+            inputs.move_tool(event.phase, geo.pose(event.target.wxyz, event.target.position))
+
+        if self.scene.hand is not None:
+            @self.scene.hand.on_update
+            async def _(event) -> None:
+                inputs.move_hand(event.phase, geo.pose(event.target.wxyz, event.target.position))
+
+            @self.scene.elbow_push.on_update
+            async def _(event) -> None:
+                inputs.move_elbow(event.phase, np.array(event.target.position))
+
+    def close(self, timeout: float = 2.0) -> None:
+        """Stop the loop (and the simulation); safe to call twice."""
+        self._stop.set()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+        if self.sim_loop is not None:
+            self.sim_loop.close()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    # --- the loop ----------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        period = 1.0 / self.fps
+        next_t = time.perf_counter()
+        while not self._stop.is_set():
+            try:
+                self._frame()
+            except Exception:  # keep the tab alive; the error is printed once per frame
+                traceback.print_exc()
+            next_t += period
+            now = time.perf_counter()
+            if next_t < now - period:  # fell behind: don't try to catch up frames
+                next_t = now
+            self._stop.wait(max(0.0, next_t - now))
+
+    def _frame(self) -> None:
+        snap, settings, commands = self.inputs.take()
+        if snap.mode != self._mode:
+            self._enter_mode(snap)
+        if snap.mode == "explorer":
+            self._explorer_frame(snap)
+        elif self.sim_loop is not None:
+            self.sim_loop.frame(snap, settings, commands)
+        self.frames += 1
+
+    def _enter_mode(self, snap: Snapshot) -> None:
+        entering_explorer = snap.mode == "explorer"
+        if entering_explorer and self.sim_loop is not None and self._mode is not None:
+            q = self.sim_loop.current_q()
+            if q is not None:
+                self.explorer = Explorer(q)
+        self._explorer_version = -1
+        self._stale_tool = snap.tool.value  # a tool pose from an earlier explorer visit
+        with self.target.atomic():
+            self.scene.set_mode(entering_explorer)
+            self.panels.set_mode(snap.mode)
+            if entering_explorer:
+                last = self.explorer.last
+                set_pose(self.scene.tool, last.T_base_tool)
+                self.panels.sync_explorer(last.ns, last.gc)
+        if entering_explorer:
+            self.inputs.set_explorer_ns(self.explorer.last.ns)
+            self.inputs.set_explorer_gc(self.explorer.last.gc)
+        if self.sim_loop is not None:
+            self.sim_loop.set_paused(entering_explorer)
+        self._mode = snap.mode
+
+    def _explorer_frame(self, snap: Snapshot) -> None:
+        if snap.version == self._explorer_version:
+            self.panels.tick()
+            return
+        self._explorer_version = snap.version
+        last = self.explorer.last
+        fresh = snap.tool.value is not None and snap.tool.value is not self._stale_tool
+        T = snap.tool.value if fresh else last.T_base_tool
+        ns = snap.explorer_ns if snap.explorer_ns is not None else last.ns
+        gc = snap.explorer_gc if snap.explorer_gc is not None else last.gc
+        self.publish_explorer(self.explorer.request(T, ns, gc), snap.tool.held)
+
+    def publish_explorer(self, pose: ExplorerPose, dragging: bool) -> None:
+        with self.target.atomic():
+            self.scene.show_q(pose.q)
+            self.scene.overlay.update(OverlayData(
+                circle=pose.circle, ns=pose.ns, feasible=pose.feasible,
+                continuity=pose.continuity,
+                marker_colour=(220, 40, 40) if pose.warning else (240, 240, 240)))
+            if not dragging:  # after a refused drag, the gizmo returns to the valid pose
+                dp, dr = geo.pose_distance(pose.T_base_tool, _gizmo_pose(self.scene.tool))
+                if dp > 1e-6 or dr > 1e-6:
+                    set_pose(self.scene.tool, pose.T_base_tool)
+            self.panels.show_explorer(pose)
+            self.panels.tick()
+        self.target.flush()
+
+
+def _gizmo_pose(handle) -> np.ndarray:
+    return geo.pose(np.asarray(handle.wxyz), np.asarray(handle.position))
+
