@@ -1,0 +1,131 @@
+"""The paper's two clinical scenarios (§II.D, Fig. 5) as named presets.
+
+Each scenario is defined by what a clinician sets up — where the instrument is, how it is
+oriented, where the elbow starts (ns0) and the global configuration — and the initial joint
+angles follow from the closed-form IK, so they are exact by construction.
+
+* **A** — negligible encumbrance (e.g. brain mapping in open-skull neurosurgery): elbow up
+  (ns0 = 0), far from the joint limits (the nearest continuity bound is about 125 deg away),
+  wide ROM (100 deg total width, dns = 50 deg).
+* **B** — strict encumbrance (e.g. microscopic neurosurgery): elbow horizontal (ns0 = 90 deg),
+  close to the joint limits (the nearest continuity bound is 34 deg below ns0, 30-38 deg while
+  the tool moves +-6 cm), narrow ROM (20 deg, dns = 10 deg), and a surgical microscope standing
+  where the elbow would go past the ROM's upper side (its head centred on the elbow's circle at
+  ns0 + 45 deg, pushed outwards by its radius plus 4 cm).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app import kinematics as kin
+from app.model import MICROSCOPE_HEAD_RADIUS
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A clinical set-up."""
+
+    name: str
+    """"A" or "B"."""
+    description: str
+    p_tool: tuple[float, float, float]
+    """Initial tool-tip position [m], base frame."""
+    tool_rpy: tuple[float, float, float]
+    """Initial tool orientation as yaw (z) then pitch (y) angles: R = Rz(yaw) Ry(pi - tilt);
+    stored as (0, tilt, yaw) [rad]."""
+    ns0: float
+    """Initial elbow angle [rad]."""
+    gc: tuple[int, int, int]
+    """Global configuration, signs of (q2, q4, q6)."""
+    rom_width: float
+    """Default ROM total width [rad] (Delta ns = rom_width / 2)."""
+    obstacle: bool
+    """Whether the surgical microscope stands in the scene."""
+
+    @property
+    def T_base_tool(self) -> np.ndarray:
+        """Initial tool-tip pose (4x4)."""
+        _, tilt, yaw = self.tool_rpy
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        ct, st = math.cos(math.pi - tilt), math.sin(math.pi - tilt)
+        Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        Ry = np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])
+        T = np.eye(4)
+        T[:3, :3] = Rz @ Ry
+        T[:3, 3] = self.p_tool
+        return T
+
+    @property
+    def T_base_flange(self) -> np.ndarray:
+        return self.T_base_tool @ np.linalg.inv(kin.T_FLANGE_TOOL)
+
+    @property
+    def q0(self) -> np.ndarray:
+        """Initial joint angles [rad] (closed-form IK at ns0)."""
+        return kin.inverse_kinematics(self.T_base_flange, self.ns0, self.gc)
+
+    @property
+    def obstacle_pos(self) -> tuple[float, float, float] | None:
+        """Centre of the microscope head [m], or None without an obstacle."""
+        if not self.obstacle:
+            return None
+        return microscope_position(self.T_base_flange, self.ns0 + math.radians(45.0))
+
+
+def elbow_circle(T_base_flange: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """The elbow's circle for a flange pose: (centre [m], radius [m], u_cos, u_sin) — the elbow
+    at ns is centre + radius (cos ns u_cos + sin ns u_sin) (NSO-METHOD.md §2, step 3)."""
+    s = np.array([0.0, 0.0, kin.D_BS])
+    w = T_base_flange[:3, 3] - kin.D_WF * T_base_flange[:3, 2]
+    x = w - s
+    L = float(np.linalg.norm(x))
+    u = x / L
+    u_sin = np.cross([0.0, 0.0, 1.0], u)
+    u_sin /= np.linalg.norm(u_sin)
+    u_cos = np.cross(u, u_sin)
+    cb = (kin.D_SE**2 + L**2 - kin.D_EW**2) / (2 * kin.D_SE * L)
+    return s + kin.D_SE * cb * u, kin.D_SE * math.sqrt(1 - cb * cb), u_cos, u_sin
+
+
+def microscope_position(T_base_flange: np.ndarray, ns: float) -> tuple[float, float, float]:
+    """Head centre on the elbow circle at ``ns``, moved outwards by its radius + 4 cm [m]."""
+    c, r, u_cos, u_sin = elbow_circle(T_base_flange)
+    radial = math.cos(ns) * u_cos + math.sin(ns) * u_sin
+    p = c + (r + MICROSCOPE_HEAD_RADIUS + 0.04) * radial
+    return float(p[0]), float(p[1]), float(p[2])
+
+
+SCENARIOS: dict[str, Scenario] = {
+    "A": Scenario(
+        name="A",
+        description="negligible encumbrance: elbow up, far from the joint limits, ROM 100 deg",
+        p_tool=(0.60, 0.0, 0.30),
+        tool_rpy=(0.0, 0.3, 0.0),
+        ns0=0.0,
+        gc=(-1, 1, -1),
+        rom_width=math.radians(100.0),
+        obstacle=False,
+    ),
+    "B": Scenario(
+        name="B",
+        description="strict encumbrance: elbow horizontal near the joint limits, ROM 20 deg, "
+                    "surgical microscope",
+        p_tool=(0.50, 0.30, 0.30),
+        tool_rpy=(0.0, 0.8, -0.8),
+        ns0=math.radians(90.0),
+        gc=(1, 1, 1),
+        rom_width=math.radians(20.0),
+        obstacle=True,
+    ),
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"scenario must be one of {sorted(SCENARIOS)}, got {name!r}") from None

@@ -1,0 +1,642 @@
+"""Hands-on guidance of the LWR4+ in MuJoCo at 1 kHz: the only module that touches ``MjData``.
+
+    from app.sim import Simulation, SimConfig
+    sim = Simulation(SimConfig(strategy="NSO", scenario="B"))
+    sim.set_hand_target(T_world_handle)     # the surgeon's hand (None releases it)
+    sim.step(1000)                          # 1 s of 1 ms steps
+    s = sim.state                           # immutable snapshot
+
+Every step: ``mj_step1`` (kinematics, inertia, bias forces), the pure controller kernel
+(:func:`app.controller.control_step`: gravity + Coriolis compensation through the motors,
+Cartesian impedance, null-space strategy, hand and elbow wrenches), ``mj_step2``. The kernel
+writes the motor torques, the external forces and one row of a preallocated ring buffer; no
+Python object is created per step. Settings and targets change only between two steps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from app import controller as ctl
+from app import kinematics as kin
+from app.model import build_model
+from app.scenarios import SCENARIOS, Scenario, get_scenario
+from app.strategies import STRATEGIES
+
+HISTORY_ROWS = 1 << 16  # ring buffer rows: 65.5 s at 1 kHz
+_RECOVERED_HOLD = 0.5  # [s] the status says "recovered" this long after a recovery
+_GOOD_STATE_EVERY = 100  # steps between two saved good states
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """All settings of a simulation, validated on construction (``ValueError`` names the field).
+
+    Angles in rad, gains in SI units. ``rom_width`` is the ROM's TOTAL width (dns =
+    rom_width / 2, "ROM 100 deg" = +-50 deg); None takes the scenario's default.
+    """
+
+    strategy: str = "NSO"
+    """Null-space strategy: "DP" (damped posture), "FOP" (fixed optimal posture), "NSO"."""
+    scenario: str = "A"
+    """Clinical set-up, "A" or "B" (:mod:`app.scenarios`)."""
+    rom_width: float | None = None
+    """ROM total width [rad], in (0, 2 pi]; None = the scenario's (A 100 deg, B 20 deg)."""
+    rom_center: float | None = None
+    """ROM centre c [rad]; None = ns0 (eq. 5)."""
+    k_min: float = 10.0
+    """NSO minimum null-space stiffness [N m/rad] (paper: 10)."""
+    k_max: float = 30.0
+    """NSO maximum null-space stiffness [N m/rad] (paper: 30)."""
+    alpha: float = 40.0
+    """Slope of the eq. 6 sigmoid at its inflection [1/rad] (not given in the paper)."""
+    d: float | None = None
+    """Distance of the eq. 6 inflection from c [rad]; None = dns (K is halfway between Kmin and
+    Kmax at the ROM bounds; not given in the paper)."""
+    dns_sg: float = math.radians(10.0)
+    """Safety margin from the continuity bounds, eq. 10-11 [rad] (paper: 10 deg)."""
+    damping: float = 10.0
+    """Null-space damping D [N m s/rad] (paper: 10 for all strategies)."""
+    k_fop: float = 30.0
+    """FOP stiffness [N m/rad] (paper: 30)."""
+    ramp_time: float = 0.5
+    """After a change of strategy or null-space gains the null-space torque is blended from the
+    old settings to the new ones over this time [s] (smoothstep)."""
+    cart_damping: float = 15.0
+    """Cartesian translational damping of the instrument tip [N s/m] (both modes)."""
+    cart_damping_rot: float = 0.6
+    """Cartesian rotational damping [N m s/rad]."""
+    setpoint_stiffness: float = 800.0
+    """Set-point mode translational stiffness towards the tool target [N/m]."""
+    setpoint_stiffness_rot: float = 40.0
+    """Set-point mode rotational stiffness [N m/rad]."""
+    hand_stiffness: float = 500.0
+    """The hand: translational stiffness between hand target and handle [N/m]."""
+    hand_damping: float = 40.0
+    """The hand: translational damping [N s/m]."""
+    hand_stiffness_rot: float = 15.0
+    """The hand: rotational stiffness [N m/rad]."""
+    hand_damping_rot: float = 0.5
+    """The hand: rotational damping [N m s/rad]."""
+    hand_force_max: float = 40.0
+    """Saturation of the hand force [N] (a firm one-handed push on a guided instrument)."""
+    hand_moment_max: float = 3.0
+    """Saturation of the hand moment [N m] (a firm wrist twist on a pencil-like grip)."""
+    elbow_stiffness: float = 400.0
+    """Elbow push spring [N/m]."""
+    elbow_damping: float = 20.0
+    """Elbow push damping [N s/m]."""
+    elbow_force_max: float = 20.0
+    """Saturation of the elbow push [N] (the issue's "surgeon bumps the elbow": 20 N)."""
+    velocity_guard: float = 0.9
+    """Fraction of the LWR4+ velocity limits above which a joint is braked."""
+    brake_damping: float = 20.0
+    """Damping of the velocity guard [N m s/rad] per rad/s of excess."""
+    singular_distance: float = 0.005
+    """Status "singular" when the wrist is this close to the vertical through the shoulder or
+    the elbow this close to the shoulder-wrist axis [m]; there the null-space stiffness is off."""
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"scenario must be one of {tuple(SCENARIOS)}, got {self.scenario!r}")
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("strategy", "scenario") or v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ValueError(f"{f.name} must be a finite number, got {v!r}")
+        positive = ("alpha", "ramp_time", "hand_force_max", "hand_moment_max",
+                    "elbow_force_max", "velocity_guard", "singular_distance")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        non_negative = ("k_min", "k_max", "dns_sg", "damping", "k_fop", "cart_damping",
+                        "cart_damping_rot", "setpoint_stiffness", "setpoint_stiffness_rot",
+                        "hand_stiffness", "hand_damping", "hand_stiffness_rot",
+                        "hand_damping_rot", "elbow_stiffness", "elbow_damping",
+                        "brake_damping")
+        for name in non_negative:
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.k_max < self.k_min:
+            raise ValueError(f"k_max ({self.k_max}) must be >= k_min ({self.k_min})")
+        if self.rom_width is not None and not 0 < self.rom_width <= 2 * math.pi:
+            raise ValueError(f"rom_width must be in (0, 2 pi] rad, got {self.rom_width!r}")
+        if self.d is not None and self.d < 0:
+            raise ValueError(f"d must be >= 0 rad, got {self.d!r}")
+        if self.dns_sg >= math.pi / 2:
+            raise ValueError(f"dns_sg must be < pi/2 rad, got {self.dns_sg!r}")
+        if self.velocity_guard > 1.0:
+            raise ValueError(f"velocity_guard must be in (0, 1], got {self.velocity_guard!r}")
+
+    def with_changes(self, **changes) -> SimConfig:
+        """A validated copy with ``changes``. ``rom_bounds=(lo, hi)`` [rad] sets the ROM from two
+        bounds (e.g. captured by demonstration): c = (lo + hi) / 2, rom_width = hi - lo."""
+        if "rom_bounds" in changes:
+            bounds = changes.pop("rom_bounds")
+            try:
+                lo, hi = (float(b) for b in bounds)
+            except (TypeError, ValueError):
+                raise ValueError(f"rom_bounds must be two angles (lo, hi), got {bounds!r}") \
+                    from None
+            if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+                raise ValueError(f"rom_bounds must be finite with lo < hi, got {bounds!r}")
+            if "rom_width" in changes or "rom_center" in changes:
+                raise ValueError("rom_bounds cannot be combined with rom_width or rom_center")
+            changes["rom_center"] = 0.5 * (lo + hi)
+            changes["rom_width"] = hi - lo
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise ValueError(f"unknown setting(s) {unknown}; known: {sorted(names)}")
+        return dataclasses.replace(self, **changes)
+
+
+_NULL_SPACE_FIELDS = ("strategy", "rom_width", "rom_center", "k_min", "k_max", "alpha", "d",
+                      "dns_sg", "damping", "k_fop")
+
+STATUSES = ("ok", "unreachable", "singular", "joint_limit", "velocity_limit", "torque_limit",
+            "recovered")
+
+
+def status_name(bits: int, recovered: bool = False) -> str:
+    """The most important status of a step's status bits (order of :data:`STATUSES`)."""
+    if recovered or bits & (ctl.BIT_RECOVERED | ctl.BIT_NOT_FINITE):
+        return "recovered"
+    for bit, name in ((ctl.BIT_UNREACHABLE, "unreachable"), (ctl.BIT_SINGULAR, "singular"),
+                      (ctl.BIT_JOINT_LIMIT, "joint_limit"), (ctl.BIT_VELOCITY, "velocity_limit"),
+                      (ctl.BIT_TORQUE, "torque_limit")):
+        if bits & bit:
+            return name
+    return "ok"
+
+
+@dataclass(frozen=True)
+class SimState:
+    """Immutable snapshot of a simulation, built when read. Angles in rad (ns unwrapped:
+    continuous over time); rom, rom_prime and continuity are expressed around ns."""
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    """Commanded motor torques after saturation [N m]."""
+    tau_ext: np.ndarray
+    """External joint torques of the hand and the elbow push [N m]."""
+    T_base_tool: np.ndarray
+    T_base_handle: np.ndarray
+    T_base_flange: np.ndarray
+    ns: float
+    ns0: float
+    ns_des: float
+    rom: tuple[float, float]
+    rom_prime: tuple[float, float]
+    continuity: tuple[float, float] | None
+    """(lo, hi), (-inf, inf) when every ns is feasible, None when ns is infeasible."""
+    stiffness: float
+    """Null-space stiffness K in force [N m/rad]."""
+    strategy: str
+    elbow_clearance: float
+    """Distance of the arm's elbow links to the obstacle [m]; inf without one."""
+    status: str
+    status_bits: int
+    hand_force: np.ndarray
+    """Force of the hand on the handle [N]."""
+    hand_moment: np.ndarray
+    elbow_force: np.ndarray
+    elbow: np.ndarray
+    """Elbow position [m]."""
+    hand_active: bool
+    tool_target_active: bool
+    elbow_push_active: bool
+    config: SimConfig
+    rom_prime_note: str = ""
+    """Why ROM' is not eq. 10-11 as printed, when it is not ("", "narrow", "disjoint", "kept",
+    "unbounded")."""
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+
+_ROMP_NOTES = ("", "narrow", "disjoint", "kept", "unbounded")
+
+
+def _pose_target(T, what: str) -> np.ndarray:
+    """[1, p, R row-major] from a 4x4 pose, or ValueError (nothing is changed by the caller)."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4):
+        raise ValueError(f"{what} must be a 4x4 matrix, got shape {T.shape}")
+    if not np.isfinite(T).all():
+        raise ValueError(f"{what} is not finite (NaN or inf)")
+    R = T[:3, :3]
+    if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+        raise ValueError(f"{what}: the rotation part is not orthonormal with det +1")
+    out = np.empty(ctl.N_POSE_TARGET)
+    out[0] = 1.0
+    out[1:4] = T[:3, 3]
+    out[4:] = R.ravel()
+    return out
+
+
+_MODELS: dict[bool, mujoco.MjModel] = {}
+_MODELS_LOCK = threading.Lock()
+
+
+def _model_for(scenario: Scenario) -> mujoco.MjModel:
+    """One MjModel per scene, shared read-only by every simulation of that scene."""
+    with _MODELS_LOCK:
+        key = scenario.name
+        if key not in _MODELS:
+            _MODELS[key] = build_model(obstacle=scenario.obstacle,
+                                       obstacle_pose=scenario.obstacle_pos)
+        return _MODELS[key]
+
+
+class Simulation:
+    """One simulated LWR4+ with its controller, hand and (optionally) elbow push.
+
+    Thread-safe for one stepping thread plus any number of threads calling the setters,
+    :meth:`configure` and :attr:`state`: changes are queued and applied between two steps.
+    """
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self._lock = threading.RLock()
+        self._config = config if config is not None else SimConfig()
+        self._pending: dict[str, object] = {}
+        self._dirty = False
+        self._log = np.zeros((HISTORY_ROWS, ctl.N_LOG))
+        self._rows = 0  # rows written since reset
+        self._hand = np.zeros(ctl.N_POSE_TARGET)
+        self._tool = np.zeros(ctl.N_POSE_TARGET)
+        self._elbow = np.zeros(4)
+        self._instrument = np.array([kin.T_FLANGE_HANDLE[:3, 3], kin.T_FLANGE_TOOL[:3, 3]])
+        self._params = np.zeros(ctl.N_PARAMS)
+        self._prev_params = np.zeros(ctl.N_PARAMS)
+        self._cstate = np.zeros(ctl.N_STATE)
+        self._M = np.zeros((7, 7))
+        self._Jp = np.zeros((3, 7))
+        self._Jr = np.zeros((3, 7))
+        self._Je = np.zeros((3, 7))
+        self._ctrl_out = np.zeros(7)
+        self._qfrc_out = np.zeros(7)
+        self._recoveries = 0
+        self._recovered_at = -math.inf
+        self._load(self._config)
+
+    # --- construction / reset ----------------------------------------------------------------
+    def _load(self, config: SimConfig) -> None:
+        self._scenario = get_scenario(config.scenario)
+        self.model = _model_for(self._scenario)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._tool_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tool_tip")
+        self._elbow_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "link4")
+        self._obstacle_geoms = [i for i in range(m.ngeom)
+                                if m.body(m.geom_bodyid[i]).name == "microscope"]
+        self._arm_geoms = [i for i in range(m.ngeom)
+                           if m.body(m.geom_bodyid[i]).name in ("link3", "link4", "link5")]
+        self._warnings = [self.data.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADQACC,
+                                                         mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                         mujoco.mjtWarning.mjWARN_BADQPOS)]
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        q0 = self._scenario.q0
+        d.qpos[:] = q0
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, d)
+        self.ns0 = kin.null_space_parameter(q0)
+        self._hand[:] = 0.0
+        self._tool[:] = 0.0
+        self._elbow[:] = 0.0
+        self._cstate[:] = 0.0
+        self._cstate[ctl.S_NS] = self.ns0
+        self._cstate[ctl.S_NS_VALID] = 1.0
+        self._cstate[ctl.S_BETA] = 1.0
+        self._cstate[ctl.S_DT] = self.model.opt.timestep
+        self._fill_params(self._params, self._config)
+        self._prev_params[:] = self._params
+        c, half = self._params[ctl.P_CENTRE], self._params[ctl.P_HALF]
+        self._cstate[ctl.S_ROMP_LO], self._cstate[ctl.S_ROMP_HI] = c - half, c + half
+        self._rows = 0
+        self._recovered_at = -math.inf
+        self._bind_views()
+        self._save_good_state()
+        # one bookkeeping pass so that the state is complete before the first step
+        self._control(write_log=True)
+
+    def _bind_views(self) -> None:
+        d = self.data
+        self._q = d.qpos
+        self._qd = d.qvel
+        self._bias = d.qfrc_bias
+        self._p_tool = d.site_xpos[self._tool_site]
+        self._R_tool = d.site_xmat[self._tool_site].reshape(3, 3)
+        self._p_elbow = d.xpos[self._elbow_body]
+
+    def _fill_params(self, p: np.ndarray, c: SimConfig) -> None:
+        width = c.rom_width if c.rom_width is not None else self._scenario.rom_width
+        half = 0.5 * width
+        p[ctl.P_STRATEGY] = STRATEGIES.index(c.strategy)
+        p[ctl.P_CENTRE] = c.rom_center if c.rom_center is not None else self.ns0
+        p[ctl.P_HALF] = half
+        p[ctl.P_KMIN], p[ctl.P_KMAX], p[ctl.P_ALPHA] = c.k_min, c.k_max, c.alpha
+        p[ctl.P_D] = c.d if c.d is not None else half
+        p[ctl.P_DNS_SG], p[ctl.P_DAMPING], p[ctl.P_K_FOP] = c.dns_sg, c.damping, c.k_fop
+        p[ctl.P_DC_LIN], p[ctl.P_DC_ROT] = c.cart_damping, c.cart_damping_rot
+        p[ctl.P_KC_LIN], p[ctl.P_KC_ROT] = c.setpoint_stiffness, c.setpoint_stiffness_rot
+        p[ctl.P_KH_LIN], p[ctl.P_DH_LIN] = c.hand_stiffness, c.hand_damping
+        p[ctl.P_KH_ROT], p[ctl.P_DH_ROT] = c.hand_stiffness_rot, c.hand_damping_rot
+        p[ctl.P_FH_MAX], p[ctl.P_MH_MAX] = c.hand_force_max, c.hand_moment_max
+        p[ctl.P_KE], p[ctl.P_DE], p[ctl.P_FE_MAX] = (c.elbow_stiffness, c.elbow_damping,
+                                                    c.elbow_force_max)
+        p[ctl.P_VEL_GUARD], p[ctl.P_D_BRAKE] = c.velocity_guard, c.brake_damping
+        p[ctl.P_SING] = c.singular_distance
+
+    def reset(self, scenario: str | None = None) -> None:
+        """Back to the scenario's initial state (hand released); ``scenario`` switches it."""
+        with self._lock:
+            self._pending.clear()
+            self._dirty = False
+            if scenario is not None and scenario != self._config.scenario:
+                self._config = self._config.with_changes(scenario=scenario)
+                self._load(self._config)
+            else:
+                self._reset_state()
+
+    # --- inputs (any thread) -------------------------------------------------------------------
+    def _queue(self, key: str, value) -> None:
+        with self._lock:
+            self._pending[key] = value
+            self._dirty = True
+
+    def set_hand_target(self, T_world_handle) -> None:
+        """Where the hand holds the handle (4x4); None releases the hand. ValueError on a
+        non-finite or malformed pose (nothing changes)."""
+        self._queue("hand", None if T_world_handle is None
+                    else _pose_target(T_world_handle, "hand target"))
+
+    def set_tool_target(self, T_world_tool) -> None:
+        """Set-point mode: Cartesian stiffness towards this tool-tip pose (4x4); None returns
+        to hand-guiding (damping only)."""
+        self._queue("tool", None if T_world_tool is None
+                    else _pose_target(T_world_tool, "tool target"))
+
+    def set_elbow_push(self, point) -> None:
+        """A spring from the elbow towards ``point`` (3,) [m], saturated at elbow_force_max;
+        None removes it."""
+        if point is None:
+            self._queue("elbow", None)
+            return
+        p = np.asarray(point, dtype=float)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise ValueError(f"elbow push point must be 3 finite numbers, got {point!r}")
+        self._queue("elbow", np.concatenate([[1.0], p]))
+
+    def configure(self, **changes) -> SimConfig:
+        """Validate ``changes`` (SimConfig fields, or ``rom_bounds=(lo, hi)``) and apply them
+        atomically between two steps. Raises ValueError naming the field; nothing is applied
+        then. A change of scenario resets the simulation. Returns the new config."""
+        with self._lock:
+            base = self._pending.get("config", self._config)
+            new = base.with_changes(**changes)
+            self._pending["config"] = new
+            self._dirty = True
+            return new
+
+    @property
+    def config(self) -> SimConfig:
+        with self._lock:
+            return self._pending.get("config", self._config)
+
+    def _apply_pending(self) -> None:
+        with self._lock:
+            pending, self._pending = self._pending, {}
+            self._dirty = False
+        if "hand" in pending:
+            v = pending["hand"]
+            if v is None:
+                self._hand[0] = 0.0
+            else:
+                self._hand[:] = v
+        if "tool" in pending:
+            v = pending["tool"]
+            if v is None:
+                self._tool[0] = 0.0
+            else:
+                self._tool[:] = v
+        if "elbow" in pending:
+            v = pending["elbow"]
+            if v is None:
+                self._elbow[0] = 0.0
+            else:
+                self._elbow[:] = v
+        if "config" in pending:
+            new: SimConfig = pending["config"]
+            old = self._config
+            self._config = new
+            if new.scenario != old.scenario:
+                self._load(new)
+                return
+            ramp = any(getattr(new, f) != getattr(old, f) for f in _NULL_SPACE_FIELDS)
+            if ramp:
+                # blend from what is in force now (the old settings) to the new ones
+                self._prev_params[:] = self._params
+                self._cstate[ctl.S_BETA] = 0.0
+                self._cstate[ctl.S_BETA_RATE] = self.model.opt.timestep / new.ramp_time
+            self._fill_params(self._params, new)
+            if not ramp:
+                self._prev_params[:] = self._params
+
+    # --- stepping ------------------------------------------------------------------------------
+    def _control(self, write_log: bool) -> int:
+        m, d = self.model, self.data
+        mujoco.mj_fullM(m, d, self._M)
+        mujoco.mj_jacSite(m, d, self._Jp, self._Jr, self._tool_site)
+        if self._elbow[0] > 0.0:
+            mujoco.mj_jac(m, d, self._Je, None, self._p_elbow, self._elbow_body)
+        else:
+            self._Je[:] = 0.0
+        row = self._log[self._rows % HISTORY_ROWS]
+        bits = ctl.control_step(d.time, self._q, self._qd, self._M, self._Jp, self._Jr,
+                                self._bias, self._p_tool, self._R_tool, self._Je, self._p_elbow,
+                                self._instrument, self._params, self._prev_params, self._cstate,
+                                self._hand, self._tool, self._elbow, d.ctrl, d.qfrc_applied, row)
+        if write_log:
+            self._rows += 1
+        return bits
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps of 1 ms (controller + physics each step)."""
+        m, d = self.model, self.data
+        for _ in range(int(n)):
+            if self._dirty:
+                self._apply_pending()
+                m, d = self.model, self.data
+            mujoco.mj_step1(m, d)
+            bits = self._control(write_log=False)
+            if bits & ctl.BIT_NOT_FINITE:
+                self._recover()
+                continue
+            if d.time - self._recovered_at < _RECOVERED_HOLD:
+                self._log[self._rows % HISTORY_ROWS, ctl.L_STATUS] = bits | ctl.BIT_RECOVERED
+            self._rows += 1
+            mujoco.mj_step2(m, d)
+            w = self._warnings
+            if w[0].number or w[1].number or w[2].number:
+                self._recover()
+            elif self._rows % _GOOD_STATE_EVERY == 0:
+                self._save_good_state()
+
+    def _save_good_state(self) -> None:
+        d = self.data
+        self._good = (d.time, d.qpos.copy(), self._cstate.copy())
+
+    def _recover(self) -> None:
+        """MuJoCo diverged (or reset itself on a bad acceleration): back to the last good state,
+        at rest, and say so in the status for a while."""
+        t, qpos, cstate = self._good
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.time = t
+        d.qpos[:] = qpos
+        d.qvel[:] = 0.0
+        self._cstate[:] = cstate
+        self._cstate[ctl.S_BETA] = 1.0
+        mujoco.mj_forward(self.model, d)
+        self._bind_views()
+        self._recoveries += 1
+        self._recovered_at = t
+
+    @property
+    def recoveries(self) -> int:
+        """How many times the simulation reset itself to a good state."""
+        return self._recoveries
+
+    # --- outputs ------------------------------------------------------------------------------
+    @property
+    def state(self) -> SimState:
+        """Snapshot of the last step (a few us to build; read it at display rate)."""
+        with self._lock:
+            row = self._log[(self._rows - 1) % HISTORY_ROWS].copy()
+            config = self._config
+            clearance = self._elbow_clearance()
+            hand_on, tool_on, elbow_on = self._hand[0] > 0, self._tool[0] > 0, self._elbow[0] > 0
+        R = row[ctl.L_R_TOOL:ctl.L_R_TOOL + 9].reshape(3, 3)
+        T_tool = np.eye(4)
+        T_tool[:3, :3] = R
+        T_tool[:3, 3] = row[ctl.L_P_TOOL:ctl.L_P_TOOL + 3]
+        T_flange = T_tool @ _T_TOOL_FLANGE
+        T_handle = T_flange @ kin.T_FLANGE_HANDLE
+        cont = (float(row[ctl.L_CONT]), float(row[ctl.L_CONT + 1]))
+        bits = int(row[ctl.L_STATUS])
+        romp_flag = int(row[ctl.L_ROMP_FLAG])
+        warnings = []
+        if bits & ctl.BIT_ROMP_KEPT:
+            warnings.append("ns outside the feasible set: the last ROM' is kept")
+        return SimState(
+            t=float(row[ctl.L_T]),
+            q=row[ctl.L_Q:ctl.L_Q + 7].copy(),
+            qd=row[ctl.L_QD:ctl.L_QD + 7].copy(),
+            tau=row[ctl.L_TAU:ctl.L_TAU + 7].copy(),
+            tau_ext=row[ctl.L_TAU_EXT:ctl.L_TAU_EXT + 7].copy(),
+            T_base_tool=T_tool,
+            T_base_handle=T_handle,
+            T_base_flange=T_flange,
+            ns=float(row[ctl.L_NS]),
+            ns0=float(self.ns0),
+            ns_des=float(row[ctl.L_NS_DES]),
+            rom=(float(row[ctl.L_ROM]), float(row[ctl.L_ROM + 1])),
+            rom_prime=(float(row[ctl.L_ROMP]), float(row[ctl.L_ROMP + 1])),
+            continuity=None if math.isnan(cont[0]) else cont,
+            stiffness=float(row[ctl.L_K]),
+            strategy=STRATEGIES[int(row[ctl.L_STRATEGY])],
+            elbow_clearance=clearance,
+            status=status_name(bits),
+            status_bits=bits,
+            hand_force=row[ctl.L_HAND_F:ctl.L_HAND_F + 3].copy(),
+            hand_moment=row[ctl.L_HAND_M:ctl.L_HAND_M + 3].copy(),
+            elbow_force=row[ctl.L_ELBOW_F:ctl.L_ELBOW_F + 3].copy(),
+            elbow=row[ctl.L_P_ELBOW:ctl.L_P_ELBOW + 3].copy(),
+            hand_active=bool(hand_on),
+            tool_target_active=bool(tool_on),
+            elbow_push_active=bool(elbow_on),
+            config=config,
+            rom_prime_note=_ROMP_NOTES[romp_flag],
+            warnings=tuple(warnings),
+        )
+
+    def _elbow_clearance(self) -> float:
+        if not self._obstacle_geoms:
+            return math.inf
+        m, d = self.model, self.data
+        return min(mujoco.mj_geomDistance(m, d, a, b, 10.0, None)
+                   for a in self._arm_geoms for b in self._obstacle_geoms)
+
+    @property
+    def obstacle(self) -> dict | None:
+        """The microscope for drawing: {"pos": head centre (3,), "radius", "half_height"} [m]."""
+        pos = self._scenario.obstacle_pos
+        if pos is None:
+            return None
+        from app.model import MICROSCOPE_HEAD_HALF_HEIGHT, MICROSCOPE_HEAD_RADIUS
+
+        return {"pos": np.array(pos), "radius": MICROSCOPE_HEAD_RADIUS,
+                "half_height": MICROSCOPE_HEAD_HALF_HEIGHT}
+
+    @property
+    def scenario(self) -> Scenario:
+        return self._scenario
+
+    def history(self, seconds: float | None = None) -> dict[str, np.ndarray]:
+        """The last ``seconds`` of the 1 kHz record (all of it, up to 65 s, when None), oldest
+        first, as copies: t, q, qd, tau, tau_ext (N, 7), ns, ns_des, rom_lo, rom_hi, romp_lo,
+        romp_hi, cont_lo, cont_hi (nan where ns was infeasible), stiffness, p_tool (N, 3),
+        R_tool (N, 3, 3), p_handle, hand_force, hand_moment, elbow_force, p_elbow (N, 3),
+        status (bits, int), strategy (code: 0 DP, 1 FOP, 2 NSO)."""
+        with self._lock:
+            n = min(self._rows, HISTORY_ROWS)
+            if seconds is not None:
+                if not math.isfinite(seconds) or seconds < 0:
+                    raise ValueError(f"seconds must be >= 0, got {seconds!r}")
+                n = min(n, int(round(seconds / self.model.opt.timestep)))
+            end = self._rows % HISTORY_ROWS
+            idx = (np.arange(end - n, end)) % HISTORY_ROWS
+            rows = self._log[idx]
+        L = ctl
+        return {
+            "t": rows[:, L.L_T].copy(),
+            "q": rows[:, L.L_Q:L.L_Q + 7].copy(),
+            "qd": rows[:, L.L_QD:L.L_QD + 7].copy(),
+            "tau": rows[:, L.L_TAU:L.L_TAU + 7].copy(),
+            "tau_ext": rows[:, L.L_TAU_EXT:L.L_TAU_EXT + 7].copy(),
+            "ns": rows[:, L.L_NS].copy(),
+            "ns_des": rows[:, L.L_NS_DES].copy(),
+            "rom_lo": rows[:, L.L_ROM].copy(),
+            "rom_hi": rows[:, L.L_ROM + 1].copy(),
+            "romp_lo": rows[:, L.L_ROMP].copy(),
+            "romp_hi": rows[:, L.L_ROMP + 1].copy(),
+            "cont_lo": rows[:, L.L_CONT].copy(),
+            "cont_hi": rows[:, L.L_CONT + 1].copy(),
+            "stiffness": rows[:, L.L_K].copy(),
+            "p_tool": rows[:, L.L_P_TOOL:L.L_P_TOOL + 3].copy(),
+            "R_tool": rows[:, L.L_R_TOOL:L.L_R_TOOL + 9].reshape(-1, 3, 3).copy(),
+            "p_handle": rows[:, L.L_P_HANDLE:L.L_P_HANDLE + 3].copy(),
+            "hand_force": rows[:, L.L_HAND_F:L.L_HAND_F + 3].copy(),
+            "hand_moment": rows[:, L.L_HAND_M:L.L_HAND_M + 3].copy(),
+            "elbow_force": rows[:, L.L_ELBOW_F:L.L_ELBOW_F + 3].copy(),
+            "p_elbow": rows[:, L.L_P_ELBOW:L.L_P_ELBOW + 3].copy(),
+            "status": rows[:, L.L_STATUS].astype(np.int64),
+            "strategy": rows[:, L.L_STRATEGY].astype(np.int64),
+        }
+
+
+_T_TOOL_FLANGE = np.linalg.inv(kin.T_FLANGE_TOOL)
