@@ -20,6 +20,10 @@ Control law, per step (all torques [N m], SI units):
 * Velocity guard: above ``vel_guard`` x the LWR4+ velocity limit a joint gets extra damping
   ``d_brake`` (N m s/rad) proportional to the excess.
 * Torques saturate at the LWR4+ torque limits.
+* ``torque_offset``: the real arm's joint torque control is not exact (its joint torque sensors
+  have offsets that drift); the motors produce the commanded torque plus these offsets. They
+  are zero unless configured; the experiment draws them per trial (the same draws for every
+  strategy), since they are what lets an unstiffened null space (DP) drift on a real LWR4+.
 
 The hand is a 6-D spring-damper between the hand target and the handle, saturated at human
 levels; the elbow push is a 3-D spring-damper between a target point and the elbow, saturated
@@ -77,7 +81,8 @@ P_FE_MAX = 22  # elbow push saturation [N]
 P_VEL_GUARD = 23  # fraction of the velocity limit where the guard starts
 P_D_BRAKE = 24  # guard damping [N m s/rad]
 P_SING = 25  # singular-distance threshold [m] (wrist from the vertical, elbow from the axis)
-N_PARAMS = 26
+P_OFFSET = 26  # 7 joint-torque errors of the robot's torque control [N m] (added after saturation)
+N_PARAMS = 33
 
 # --- persistent controller state ----------------------------------------------------------------
 S_NS = 0  # unwrapped ns of the last step [rad]
@@ -383,6 +388,7 @@ def control_step(t, q, qd, M, Jp, Jr, bias, p_tool, R_tool, Je, p_elbow_body, in
         _cholesky_solve(A, 6, z, w)
     # --- commanded torque ------------------------------------------------------------------------
     saturated = False
+    tau_cmd = np.empty(7)
     for i in range(7):
         tau = bias[i] + tau0[i]
         for r in range(6):
@@ -398,7 +404,8 @@ def control_step(t, q, qd, M, Jp, Jr, bias, p_tool, R_tool, Je, p_elbow_body, in
         elif tau < -lim:
             tau = -lim
             saturated = True
-        ctrl[i] = tau
+        ctrl[i] = tau + params[P_OFFSET + i]
+        tau_cmd[i] = tau
     if saturated:
         status |= BIT_TORQUE
     # --- the hand: 6-D spring-damper between the hand target and the handle ----------------------
@@ -455,7 +462,7 @@ def control_step(t, q, qd, M, Jp, Jr, bias, p_tool, R_tool, Je, p_elbow_body, in
     for i in range(7):
         log[L_Q + i] = q[i]
         log[L_QD + i] = qd[i]
-        log[L_TAU + i] = ctrl[i]
+        log[L_TAU + i] = tau_cmd[i]
         log[L_TAU_EXT + i] = qfrc[i]
     log[L_NS] = ns
     log[L_NS_DES] = ns_des

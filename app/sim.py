@@ -102,6 +102,11 @@ class SimConfig:
     """Status "singular" when the wrist is this close to the vertical through the shoulder or
     the elbow this close to the shoulder-wrist axis [m]; there the null-space stiffness is off."""
 
+    torque_offset: tuple[float, ...] = (0.0,) * 7
+    """Joint torque errors of the robot's torque control [N m] (7): the motors produce the
+    commanded torque plus these (LWR4+ joint torque sensors have offsets of this kind). Zero by
+    default; the experiment draws plausible ones per trial (:mod:`app.experiment`)."""
+
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES:
             raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
@@ -109,7 +114,7 @@ class SimConfig:
             raise ValueError(f"scenario must be one of {tuple(SCENARIOS)}, got {self.scenario!r}")
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name in ("strategy", "scenario") or v is None:
+            if f.name in ("strategy", "scenario", "torque_offset") or v is None:
                 continue
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise ValueError(f"{f.name} must be a finite number, got {v!r}")
@@ -126,6 +131,15 @@ class SimConfig:
         for name in non_negative:
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        try:
+            offset = tuple(float(x) for x in self.torque_offset)
+        except (TypeError, ValueError):
+            raise ValueError(f"torque_offset must be 7 numbers [N m], got {self.torque_offset!r}") \
+                from None
+        if len(offset) != 7 or not all(math.isfinite(x) and abs(x) <= 5.0 for x in offset):
+            raise ValueError(f"torque_offset must be 7 finite numbers within +-5 N m, got "
+                             f"{self.torque_offset!r}")
+        object.__setattr__(self, "torque_offset", offset)
         if self.k_max < self.k_min:
             raise ValueError(f"k_max ({self.k_max}) must be >= k_min ({self.k_min})")
         if self.rom_width is not None and not 0 < self.rom_width <= 2 * math.pi:
@@ -360,6 +374,7 @@ class Simulation:
                                                     c.elbow_force_max)
         p[ctl.P_VEL_GUARD], p[ctl.P_D_BRAKE] = c.velocity_guard, c.brake_damping
         p[ctl.P_SING] = c.singular_distance
+        p[ctl.P_OFFSET:ctl.P_OFFSET + 7] = c.torque_offset
 
     def reset(self, scenario: str | None = None) -> None:
         """Back to the scenario's initial state (hand released); ``scenario`` switches it."""

@@ -1,0 +1,10 @@
+# The browser simulator, served on port 8080 to the network (no authentication: put it behind an
+# authenticating reverse proxy, see README "Security"). Trainee data lives in the /data volume.
+FROM python:3.11-slim
+WORKDIR /opt/nso-sim
+COPY . .
+RUN pip install --no-cache-dir ".[postgres]"
+ENV XDG_DATA_HOME=/data
+VOLUME ["/data"]
+EXPOSE 8080
+CMD ["nso-sim", "serve", "--host", "0.0.0.0", "--port", "8080"]
