@@ -232,6 +232,54 @@ def _reach_ok(target, offset):
 
 
 @njit(cache=True)
+def project_null_space(M, J, tau0, out):
+    """Dynamically consistent null-space projection [N m] (Khatib; NSO-METHOD.md §4):
+
+        out = N^T tau0 = tau0 - J^T Lambda J M^-1 tau0,   Lambda = (J M^-1 J^T)^-1
+
+    with M (7x7) the joint-space inertia [kg m^2] and J (6x7) the task Jacobian, so that
+    J M^-1 N^T tau0 = 0: the null-space torque accelerates no task coordinate. Near a kinematic
+    singularity (J M^-1 J^T ill-conditioned: smallest Cholesky pivot below 1e-8 of its trace)
+    Lambda is damped, (J M^-1 J^T + 1e-4 tr I)^-1, and True is returned."""
+    rhs = np.empty((7, 7))  # [J^T | tau0]
+    for i in range(7):
+        for r in range(6):
+            rhs[i, r] = J[r, i]
+        rhs[i, 6] = tau0[i]
+    X = np.empty((7, 7))  # M^-1 [J^T | tau0]
+    if _cholesky_solve(M, 7, rhs, X) <= 0.0:
+        for i in range(7):  # M not positive definite (never for a valid model): no projection
+            out[i] = tau0[i]
+        return True
+    A = np.empty((6, 6))  # J M^-1 J^T
+    z = np.empty((6, 1))  # J M^-1 tau0
+    for r in range(6):
+        for c in range(6):
+            s = 0.0
+            for i in range(7):
+                s += J[r, i] * X[i, c]
+            A[r, c] = s
+        s = 0.0
+        for i in range(7):
+            s += J[r, i] * X[i, 6]
+        z[r, 0] = s
+    w = np.zeros((6, 1))
+    trace = A[0, 0] + A[1, 1] + A[2, 2] + A[3, 3] + A[4, 4] + A[5, 5]
+    damped = _cholesky_solve(A, 6, z, w) < 1e-8 * trace
+    if damped:
+        lam2 = 1e-4 * trace
+        for r in range(6):
+            A[r, r] += lam2
+        _cholesky_solve(A, 6, z, w)
+    for i in range(7):
+        s = tau0[i]
+        for r in range(6):
+            s -= J[r, i] * w[r, 0]
+        out[i] = s
+    return damped
+
+
+@njit(cache=True)
 def _null_torque(params, ns, cont_kind, cont_lo, cont_hi, last_lo, last_hi, coef, q4, g2, g6,
                  ik_ok, q, qd, tau0, qdes):
     """tau_0 = K (q_des - q) - D qd for one parameter set; returns the strategy outputs."""
@@ -357,42 +405,16 @@ def control_step(t, q, qd, M, Jp, Jr, bias, p_tool, R_tool, Je, p_elbow_body, in
         for r in range(3):
             J[r, i] = Jp[r, i]
             J[3 + r, i] = Jr[r, i]
-    rhs = np.empty((7, 7))  # [J^T | tau0]
-    for i in range(7):
-        for r in range(6):
-            rhs[i, r] = J[r, i]
-        rhs[i, 6] = tau0[i]
-    X = np.empty((7, 7))  # M^-1 [J^T | tau0]
-    _cholesky_solve(M, 7, rhs, X)
-    A = np.empty((6, 6))  # J M^-1 J^T
-    z = np.empty((6, 1))  # J M^-1 tau0
-    for r in range(6):
-        for c in range(6):
-            s = 0.0
-            for i in range(7):
-                s += J[r, i] * X[i, c]
-            A[r, c] = s
-        s = 0.0
-        for i in range(7):
-            s += J[r, i] * X[i, 6]
-        z[r, 0] = s
-    w = np.empty((6, 1))
-    trace = A[0, 0] + A[1, 1] + A[2, 2] + A[3, 3] + A[4, 4] + A[5, 5]
-    pivot = _cholesky_solve(A, 6, z, w)
-    if pivot < 1e-8 * trace:
-        # near a kinematic singularity: damped inverse (J M^-1 J^T + lambda^2 I)^-1
+    tau_ns = np.empty(7)
+    if project_null_space(M, J, tau0, tau_ns):
         status |= BIT_SINGULAR
-        lam2 = 1e-4 * trace
-        for r in range(6):
-            A[r, r] += lam2
-        _cholesky_solve(A, 6, z, w)
     # --- commanded torque ------------------------------------------------------------------------
     saturated = False
     tau_cmd = np.empty(7)
     for i in range(7):
-        tau = bias[i] + tau0[i]
+        tau = bias[i] + tau_ns[i]
         for r in range(6):
-            tau += J[r, i] * (F[r] - w[r, 0])
+            tau += J[r, i] * F[r]
         vl = params[P_VEL_GUARD] * VELOCITY_LIMITS_K[i]
         if abs(qd[i]) > vl:
             excess = abs(qd[i]) - vl
