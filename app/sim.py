@@ -433,9 +433,9 @@ class Simulation:
             return self._pending.get("config", self._config)
 
     def _apply_pending(self) -> None:
-        with self._lock:
-            pending, self._pending = self._pending, {}
-            self._dirty = False
+        """Apply the queued changes (called with the lock held, between two steps)."""
+        pending, self._pending = self._pending, {}
+        self._dirty = False
         if "hand" in pending:
             v = pending["hand"]
             if v is None:
@@ -491,25 +491,26 @@ class Simulation:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` steps of 1 ms (controller + physics each step)."""
-        m, d = self.model, self.data
+        lock = self._lock
         for _ in range(int(n)):
-            if self._dirty:
-                self._apply_pending()
+            with lock:  # one step at a time: readers and writers wait at most one step
+                if self._dirty:
+                    self._apply_pending()
                 m, d = self.model, self.data
-            mujoco.mj_step1(m, d)
-            bits = self._control(write_log=False)
-            if bits & ctl.BIT_NOT_FINITE:
-                self._recover()
-                continue
-            if d.time - self._recovered_at < _RECOVERED_HOLD:
-                self._log[self._rows % HISTORY_ROWS, ctl.L_STATUS] = bits | ctl.BIT_RECOVERED
-            self._rows += 1
-            mujoco.mj_step2(m, d)
-            w = self._warnings
-            if w[0].number or w[1].number or w[2].number:
-                self._recover()
-            elif self._rows % _GOOD_STATE_EVERY == 0:
-                self._save_good_state()
+                mujoco.mj_step1(m, d)
+                bits = self._control(write_log=False)
+                if bits & ctl.BIT_NOT_FINITE:
+                    self._recover()
+                    continue
+                if d.time - self._recovered_at < _RECOVERED_HOLD:
+                    self._log[self._rows % HISTORY_ROWS, ctl.L_STATUS] = bits | ctl.BIT_RECOVERED
+                self._rows += 1
+                mujoco.mj_step2(m, d)
+                w = self._warnings
+                if w[0].number or w[1].number or w[2].number:
+                    self._recover()
+                elif self._rows % _GOOD_STATE_EVERY == 0:
+                    self._save_good_state()
 
     def _save_good_state(self) -> None:
         d = self.data
