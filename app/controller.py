@@ -137,6 +137,7 @@ JOINT_LIMITS_K = JOINT_LIMITS.copy()
 TORQUE_LIMITS_K = TORQUE_LIMITS.copy()
 VELOCITY_LIMITS_K = VELOCITY_LIMITS.copy()
 _JOINT_LIMIT_WARN = math.radians(0.5)  # status joint_limit within 0.5 deg of a limit
+_ERR_CLAMP = 1.0  # [rad] bound of each joint error in the null-space elastic term
 
 
 @njit(cache=True)
@@ -291,7 +292,11 @@ def _null_torque(params, ns, cont_kind, cont_lo, cont_hi, last_lo, last_hi, coef
     if ik_ok and K > 0.0:
         _eval_joints(coef, q4, g2, g6, ns_des, qdes)
         for i in range(7):
-            tau0[i] = K * wrap_angle(qdes[i] - q[i]) - D * qd[i]
+            # no wrapping: every joint range is narrower than 2 pi, so the plain difference is
+            # the way the joint can actually go; clamped at +-1 rad as a guard against the
+            # pi-flips of q1/q3 (q5/q7) where the IK passes a singular point q2 = 0 (q6 = 0)
+            err = min(_ERR_CLAMP, max(-_ERR_CLAMP, qdes[i] - q[i]))
+            tau0[i] = K * err - D * qd[i]
     else:
         for i in range(7):
             tau0[i] = -D * qd[i]
