@@ -19,6 +19,8 @@ Control law, per step (all torques [N m], SI units):
   (``beta`` from 0 to 1), so the torque does not jump.
 * Velocity guard: above ``vel_guard`` x the LWR4+ velocity limit a joint gets extra damping
   ``d_brake`` (N m s/rad) proportional to the excess.
+* Each joint error q_des - q in tau_0 is clamped at +-1 rad (a guard: it only acts where the
+  IK passes a singular point and q1/q3 or q5/q7 flip by pi).
 * Torques saturate at the LWR4+ torque limits.
 * ``torque_offset``: the real arm's joint torque control is not exact (its joint torque sensors
   have offsets that drift); the motors produce the commanded torque plus these offsets. They
