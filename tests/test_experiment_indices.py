@@ -23,7 +23,7 @@ from app.experiment.path import (
     reachable,
     stroke_points,
 )
-from app.experiment.runner import COLUMNS, read_csv, write_csv
+from app.experiment.runner import COLUMNS, ProtocolConfig, read_csv, torque_offsets, write_csv
 from app.experiment.users import (
     UserPopulation,
     band_noise,
@@ -33,7 +33,7 @@ from app.experiment.users import (
     min_jerk,
     trial_rng,
 )
-from app.kinematics import T_FLANGE_HANDLE, T_FLANGE_TOOL
+from app.kinematics import T_FLANGE_HANDLE, T_FLANGE_TOOL, TORQUE_LIMITS
 
 R_DOWN = np.diag([1.0, -1.0, -1.0])  # tool pointing down
 P0 = np.array([0.5, 0.0, 0.45])
@@ -212,6 +212,17 @@ def test_handle_targets_keep_orientation_and_offset():
     np.testing.assert_allclose(T[:, :3, 3] - p, np.tile([0, 0, 0.12], (10, 1)), atol=1e-12)
 
 
+def test_torque_offsets_are_seeded_per_trial_and_bounded():
+    cfg = ProtocolConfig(seed=5)
+    a = torque_offsets(cfg, 1, 2)
+    assert a == torque_offsets(cfg, 1, 2) and a != torque_offsets(cfg, 1, 3)
+    assert a != torque_offsets(ProtocolConfig(seed=6), 1, 2)
+    assert len(a) == 7 and np.all(np.abs(a) <= 3 * cfg.torque_offset_fraction * TORQUE_LIMITS)
+    # independent of the hand's draws: the trial's noise stream is not consumed
+    assert not np.array_equal(trial_rng(5, 1, 2).normal(size=7),
+                              np.asarray(a) / (cfg.torque_offset_fraction * TORQUE_LIMITS))
+
+
 # --- indices -------------------------------------------------------------------------------------
 
 @settings(max_examples=50, deadline=None)
@@ -314,6 +325,20 @@ def test_distance_to_polyline_matches_brute_force(seed):
     assert indices.tracking_rms(poly, poly) == 0.0
 
 
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_distance_to_the_fig4_path_is_exact_at_its_crossing(seed):
+    """Seven branches meet at p0: points around it still get their exact distance."""
+    poly = _path().polyline(201)
+    pts = P0 + np.random.default_rng(seed).normal(0, 1e-3, (40, 3))
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    lam = np.clip(np.einsum("pij,ij->pi", pts[:, None] - a, ab) / den, 0, 1)
+    brute = np.linalg.norm(pts[:, None] - (a + lam[..., None] * ab), axis=2).min(axis=1)
+    np.testing.assert_allclose(indices.distance_to_polyline(pts, poly), brute, atol=1e-12)
+
+
 def test_joint_limit_and_interval_excess():
     lim = np.full(7, 1.0)
     q = np.zeros((4, 7))
@@ -383,7 +408,7 @@ def test_report_and_figures_from_a_synthetic_table(tmp_path):
     rows = _synthetic_rows(1)
     text = report.render_report(rows, {"protocol": {"seed": 1}}, {"git commit": "abc", "seed": 1},
                                 [{"user": 1, "hand_stiffness_n_m": 200.0}],
-                                "zero-phase Butterworth, cut-off 5 Hz", figures=["fig6.png"])
+                                ["zero-phase Butterworth, cut-off 5 Hz"], figures=["fig6.png"])
     for needle in ("Table I", "Kruskal-Wallis", "Bartlett", "Paper vs this run", "cut-off 5 Hz",
                    "git commit", "| Scenario B |", "median"):
         assert needle in text

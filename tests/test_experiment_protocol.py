@@ -8,6 +8,7 @@ whether DP and NSO reach Δ > 20° in A is reported, not asserted.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 
@@ -92,6 +93,16 @@ def test_same_seed_same_row_in_process_and_in_a_worker(run):
             assert float(row[key]) == written[key], key
         else:
             assert str(row[key]) == str(written[key]), key
+
+
+def test_tremor_does_not_dominate_smoothness(run):
+    """The 5 Hz zero-phase low-pass keeps the 8-12 Hz tremor out of S: the same trial without
+    tremor gives nearly the same S."""
+    _, cells, _ = run
+    calm = run_trial(TrialTask("A", "NSO", 1, 1, dataclasses.replace(quick_config(0),
+                                                                     tremor=False), None))
+    s = cells["A", "NSO"]["smoothness"]
+    assert abs(calm["smoothness"] - s) / s < 0.05
 
 
 def test_report_the_claims_not_forced(run, record_property, capsys):

@@ -94,26 +94,31 @@ def smoothness(t: np.ndarray, p: np.ndarray, cutoff_hz: float | None = SMOOTHNES
     return math.sqrt(T**5 / L**2 * float(np.sum(jerk * jerk)) * dt)
 
 
-def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Distance of each point (N, 3) to a dense polyline (M, 3), shape (N,) [m].
+def distance_to_polyline(points: np.ndarray, polyline: np.ndarray, k: int = 16) -> np.ndarray:
+    """Distance of each point (N, 3) to a polyline (M >= 2, 3), shape (N,) [m].
 
-    The nearest vertex is found with a k-d tree, then the exact point-to-segment distance to the
-    two segments that meet there is taken: exact whenever the nearest segment touches the
-    nearest vertex (always, for a polyline denser than the points' distance to it).
+    The k nearest vertices are found with a k-d tree, then the exact point-to-segment distance
+    to the segments that meet at them is taken. Exact whenever the nearest segment ends at one
+    of those vertices: always for a polyline sampled densely compared to its curvature, with
+    fewer than k vertices at one point (the Fig. 4 path has p0 as a vertex 7 times); else an
+    upper bound off by at most half the vertex spacing.
     """
     points = np.atleast_2d(np.asarray(points, dtype=float))
     poly = np.asarray(polyline, dtype=float)
-    _, idx = cKDTree(poly).query(points)
-    best = np.linalg.norm(points - poly[idx], axis=1)
-    for a_idx in (idx - 1, idx):
-        ok = (a_idx >= 0) & (a_idx + 1 < len(poly))
-        a = poly[np.clip(a_idx, 0, len(poly) - 2)]
-        b = poly[np.clip(a_idx + 1, 1, len(poly) - 1)]
-        ab = b - a
-        den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-        lam = np.clip(np.einsum("ij,ij->i", points - a, ab) / den, 0.0, 1.0)
-        d = np.linalg.norm(points - (a + lam[:, None] * ab), axis=1)
-        best = np.where(ok, np.minimum(best, d), best)
+    if len(poly) < 2:
+        raise ValueError("a polyline needs at least 2 vertices")
+    k = min(k, len(poly))
+    _, idx = cKDTree(poly).query(points, k=k)
+    idx = np.asarray(idx).reshape(len(points), k)
+    best = np.full(len(points), np.inf)
+    for j in range(k):
+        for a_idx in (idx[:, j] - 1, idx[:, j]):
+            a_idx = np.clip(a_idx, 0, len(poly) - 2)
+            a, b = poly[a_idx], poly[a_idx + 1]
+            ab = b - a
+            den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+            lam = np.clip(np.einsum("ij,ij->i", points - a, ab) / den, 0.0, 1.0)
+            best = np.minimum(best, np.linalg.norm(points - (a + lam[:, None] * ab), axis=1))
     return best
 
 

@@ -174,12 +174,13 @@ class GuidancePath:
         u = np.interp(np.asarray(s, dtype=float), s_tab, u_tab)
         return stroke_points(self.strokes[k], np.asarray(self.p0), u)
 
-    def polyline(self) -> np.ndarray:
-        """The whole path as one dense polyline, shape (n, 3) [m] (spacing < 0.1 mm)."""
+    def polyline(self, samples_per_stroke: int = 2001) -> np.ndarray:
+        """The whole path as one polyline, shape (n, 3) [m] (default spacing < 0.1 mm, chord
+        error < 0.1 µm)."""
         pts = [stroke_points(st, np.asarray(self.p0),
-                             np.linspace(st.u0, st.u1, _SAMPLES_PER_STROKE))
+                             np.linspace(st.u0, st.u1, samples_per_stroke))
                for st in self.strokes]
-        return np.concatenate(pts)
+        return np.concatenate([pts[0]] + [p[1:] for p in pts[1:]])  # joins once, not twice
 
 
 def wrist_points(p_tool: np.ndarray, R_base_tool: np.ndarray) -> np.ndarray:
@@ -224,6 +225,6 @@ def fit_path(p0: np.ndarray, R_base_tool: np.ndarray, config: PathConfig = PathC
     for i in range(n_steps + 1):
         scale = round(1.0 - 0.05 * i, 10)
         path = GuidancePath(tuple(p0), scale, fig4_strokes(config, scale))
-        if reachable(path.polyline()[::50], R, config).all():
+        if reachable(path.polyline(401), R, config).all():
             return path
     raise PathError(f"the Fig. 4 path does not fit around {p0} even at scale {config.min_scale}")

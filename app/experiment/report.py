@@ -170,10 +170,10 @@ def claims(rows: Sequence[Row], dns_sg_deg: float = 10.0, rom_prime_tol_deg: flo
 
     # Checks of the simulation itself (not claims of the paper).
     for st in ("DP", "NSO"):
-        ratio = (float(D["A", st].min()) / max(float(D["A", "FOP"].max()), 1e-12)
-                 if D["A", st].size and D["A", "FOP"].size else math.nan)
-        out.append(Claim(f"sim: A, every {st} Δ >= 2x every FOP Δ", "(FOP < 5°, others > 20°)",
-                         f"min {st} / max FOP = {_fmt(ratio, 2)}", bool(ratio >= 2.0)))
+        ratio = paired_min_ratio(rows, "ns_range_deg", "A", st, "FOP")
+        out.append(Claim(f"sim: A, {st}'s Δ >= 2x FOP's Δ for every user and trial",
+                         "(FOP < 5°, others > 20°)", f"min {st} / FOP = {_fmt(ratio, 2)}",
+                         bool(ratio >= 2.0)))
     ex = (float(column(rows, "max_rom_prime_excess_deg", sc, "NSO").max())
           for sc in SCENARIOS if column(rows, "max_rom_prime_excess_deg", sc, "NSO").size)
     worst = max(ex, default=math.nan)
@@ -183,13 +183,25 @@ def claims(rows: Sequence[Row], dns_sg_deg: float = 10.0, rom_prime_tol_deg: flo
     return out
 
 
+def paired_min_ratio(rows: Sequence[Row], key: str, scenario: str, strategy: str,
+                     baseline: str) -> float:
+    """min over (user, trial) of key(strategy) / key(baseline), the same hands in both (NaN if
+    no pair)."""
+    base = {(r["user"], r["trial"]): float(r[key]) for r in rows
+            if r["scenario"] == scenario and r["strategy"] == baseline}
+    ratios = [float(r[key]) / max(base[r["user"], r["trial"]], 1e-12) for r in rows
+              if r["scenario"] == scenario and r["strategy"] == strategy
+              and (r["user"], r["trial"]) in base]
+    return min(ratios, default=math.nan)
+
+
 def _holds(c: Claim) -> str:
     return "n/a" if c.holds is None else ("yes" if c.holds else "**no**")
 
 
 def render_report(rows: Sequence[Row], config: Mapping[str, object],
                   provenance: Mapping[str, object], users: Sequence[Mapping[str, object]],
-                  smoothness_filter: str, dns_sg_deg: float = 10.0,
+                  notes: Sequence[str], dns_sg_deg: float = 10.0,
                   rom_prime_tol_deg: float = 3.0, figures: Sequence[str] = ()) -> str:
     """report.md as a string (pure): tables, tests, claims, provenance and configuration."""
     L: list[str] = ["# Reproduction of Barra et al. — headless protocol", ""]
@@ -199,7 +211,7 @@ def render_report(rows: Sequence[Row], config: Mapping[str, object],
     L += [f"{n} trials: {len(SCENARIOS)} scenarios x {len(STRATEGIES)} strategies x users x "
           "trials. Δ = NS range (eq. 12), Δc = constraint proximity (eq. 13, distance to the "
           "nearer continuity bound), S = smoothness (eq. 14).", "",
-          f"Smoothness filter: {smoothness_filter}.", ""]
+          "## Model", "", *(f"- {n}" for n in notes), ""]
 
     L += ["## Table I — smoothness S (mean, median in brackets; paper in the second line)", "",
           "| S | DP | FOP | NSO |", "|---|---|---|---|"]
@@ -284,7 +296,7 @@ def plot_fig6(rows: Sequence[Row], path: Path) -> None:
                                 "constraint proximity Δc [deg], scenario B")):
         data = [column(rows, key, sc, st) for st in STRATEGIES]
         data = [d[np.isfinite(d)] for d in data]
-        ax.boxplot(data, tick_labels=list(STRATEGIES), widths=0.5,
+        ax.boxplot(data, tick_labels=list(STRATEGIES), widths=0.5, showfliers=False,
                    medianprops={"color": "red"}, boxprops={"color": "blue"},
                    whiskerprops={"color": "gray", "linestyle": ":"},
                    capprops={"color": "gray"})

@@ -29,14 +29,13 @@ import numpy as np
 from app.experiment import indices
 from app.experiment.path import PathConfig, fit_path
 from app.experiment.users import (
-    UserParams,
     UserPopulation,
     draw_user,
     hand_trajectory,
     handle_targets,
     trial_rng,
 )
-from app.kinematics import JOINT_LIMITS, T_FLANGE_HANDLE, T_FLANGE_TOOL
+from app.kinematics import JOINT_LIMITS, T_FLANGE_HANDLE, T_FLANGE_TOOL, TORQUE_LIMITS
 
 T_TOOL_HANDLE = np.linalg.inv(T_FLANGE_TOOL) @ T_FLANGE_HANDLE
 """The handle seen from the tool tip (0.12 m back along the tool axis)."""
@@ -74,6 +73,13 @@ class ProtocolConfig:
     """Butterworth order of that filter (doubled by forward-backward filtering)."""
     rom_prime_tolerance_deg: float = 3.0
     """How far NSO's ns may leave ROM' before the check fails [deg]."""
+    tremor: bool = True
+    """Whether the virtual users tremble (False: an ablation, to check that the tremor does not
+    dominate S)."""
+    torque_offset_fraction: float = 0.005
+    """Spread (sd) of the robot's joint torque errors drawn per trial, as a fraction of each
+    joint's torque limit (0.5 %: 0.88 N m for joints 1-2, 0.5 for 3-5, 0.19 for 6-7;
+    :func:`torque_offsets`)."""
 
     def __post_init__(self) -> None:
         if self.users < 1 or self.trials < 1:
@@ -81,12 +87,33 @@ class ProtocolConfig:
         if self.dt <= 0:
             raise ValueError("dt must be positive")
 
-    def smoothness_filter(self) -> str:
-        """The filter in words, for the report."""
-        return (f"zero-phase Butterworth low-pass (scipy.signal.sosfiltfilt), order "
-                f"{self.smoothness_order} applied forward and backward, cut-off "
-                f"{self.smoothness_cutoff_hz:g} Hz, on the 1 kHz tool-tip record before third "
-                "finite differences")
+    def notes(self) -> list[str]:
+        """The model in words, for the report."""
+        pop = self.population
+        return [
+            f"Smoothness filter: zero-phase Butterworth low-pass (scipy.signal.sosfiltfilt), "
+            f"order {self.smoothness_order} run forward and backward, cut-off "
+            f"{self.smoothness_cutoff_hz:g} Hz, on the 1 kHz tool-tip record before the third "
+            "finite differences of eq. (14); L in eq. (14) is the filtered path's length.",
+            f"Path (Fig. 4): lemniscates of half-width {self.path.lemniscate_half_width_m:g} m "
+            f"in x-y, x-z, y-z ({self.path.lobes_per_lemniscate} lobe(s) each), then a parabola "
+            f"(chord {self.path.parabola_chord_m:g} m, sagitta {self.path.parabola_sagitta_m:g} "
+            "m), all centred on the scenario's initial tool tip and shrunk by the factor "
+            "path_scale of results.csv if needed to stay in the workspace margins; the tool "
+            "orientation is kept.",
+            f"Virtual users: minimum-jerk strokes at {pop.mean_speed_m_s[0]:g}-"
+            f"{pop.mean_speed_m_s[1]:g} m/s (per-stroke duration spread per trial), tremor "
+            f"{pop.tremor_rms_m[0] * 1e3:g}-{pop.tremor_rms_m[1] * 1e3:g} mm RMS in 8-12 Hz"
+            f"{'' if self.tremor else ' (OFF in this run)'}, drift {pop.drift_rms_m[0] * 1e3:g}-"
+            f"{pop.drift_rms_m[1] * 1e3:g} mm RMS below {pop.drift_cutoff_hz[1]:g} Hz, hand "
+            f"stiffness {pop.hand_stiffness_n_m[0]:g}-{pop.hand_stiffness_n_m[1]:g} N/m; open "
+            "loop (no visual correction of the tool's position); nominal trial <= "
+            f"{pop.max_duration_s:g} s. Users from SeedSequence(seed, (user,)), trial noise from "
+            "(user, trial): the same hands under every strategy.",
+            f"Robot: joint torque errors N(0, ({self.torque_offset_fraction:g} tau_max)²) per "
+            "joint, drawn per (user, trial) (SeedSequence(seed, (user, trial, 1))), the same "
+            "under every strategy and scenario (SimConfig.torque_offset).",
+        ]
 
 
 def quick_config(seed: int = 0) -> ProtocolConfig:
@@ -112,15 +139,32 @@ def series_name(scenario: str, strategy: str, user: int, trial: int) -> str:
     return f"{scenario}-{strategy}-u{user}-t{trial}.npz"
 
 
-def _sim_config(SimConfig, strategy: str, scenario: str, user: UserParams):
-    """SimConfig for a trial: strategy, scenario and the user's hand impedance if supported."""
-    names = {f.name for f in dataclasses.fields(SimConfig)}
-    kw: dict[str, object] = {"strategy": strategy, "scenario": scenario}
-    for key, value in (("hand_stiffness", user.hand_stiffness_n_m),
-                       ("hand_damping", user.hand_damping_ns_m)):
-        if key in names:
-            kw[key] = value
-    return SimConfig(**kw)
+def torque_offsets(config: ProtocolConfig, user: int, trial: int) -> tuple[float, ...]:
+    """The robot's joint torque errors for one trial [N m] (7).
+
+    tau_off,i ~ N(0, sd_i²) clipped to +-3 sd_i, sd_i = torque_offset_fraction x tau_max,i.
+
+    The LWR4+'s torque control is not exact (joint torque sensor offsets); the simulation adds
+    these to the commanded torques (``SimConfig.torque_offset``). Drawn from
+    SeedSequence(seed, spawn_key=(user, trial, 1)): the same for every strategy and scenario,
+    independent of the hand's draws.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(user, trial, 1)))
+    sd = config.torque_offset_fraction * TORQUE_LIMITS
+    x = np.clip(rng.normal(0.0, 1.0, 7), -3.0, 3.0) * sd
+    return tuple(float(v) for v in x)
+
+
+def sim_config(config: ProtocolConfig, strategy: str, scenario: str, user: int, trial: int):
+    """The SimConfig of one trial: strategy, scenario, the user's hand, the trial's offsets."""
+    from app.sim import SimConfig
+
+    u = draw_user(config.population, config.seed, user)
+    return SimConfig(strategy=strategy, scenario=scenario,
+                     hand_stiffness=u.hand_stiffness_n_m, hand_damping=u.hand_damping_ns_m,
+                     hand_stiffness_rot=u.hand_stiffness_rot_nm_rad,
+                     hand_damping_rot=u.hand_damping_rot_nms_rad,
+                     torque_offset=torque_offsets(config, user, trial))
 
 
 def _rotation_matrices(hist: dict) -> np.ndarray:
@@ -136,17 +180,16 @@ def _rotation_matrices(hist: dict) -> np.ndarray:
 
 def run_trial(task: TrialTask) -> dict[str, object]:
     """Run one trial; returns its results.csv row (and writes its series if asked)."""
-    from app.sim import SimConfig, Simulation
+    from app.sim import Simulation
 
     cfg = task.config
     user = draw_user(cfg.population, cfg.seed, task.user)
-    sim_cfg = _sim_config(SimConfig, task.strategy, task.scenario, user)
-    sim = Simulation(sim_cfg)
+    sim = Simulation(sim_config(cfg, task.strategy, task.scenario, task.user, task.trial))
     s0 = sim.state
     T_tool0 = np.asarray(s0.T_base_tool, dtype=float)
     path = fit_path(T_tool0[:3, 3], T_tool0[:3, :3], cfg.path)
     hand = hand_trajectory(path, user, cfg.population, trial_rng(cfg.seed, task.user, task.trial),
-                           cfg.dt)
+                           cfg.dt, tremor=cfg.tremor)
     targets = handle_targets(hand.p_target, T_tool0, T_TOOL_HANDLE)
     n = len(targets)
     for k in range(n):
@@ -168,7 +211,7 @@ def run_trial(task: TrialTask) -> dict[str, object]:
             indices.constraint_proximity(ns, hist["cont_lo"], hist["cont_hi"])),
         "smoothness": indices.smoothness(t, p_tool, cfg.smoothness_cutoff_hz,
                                          cfg.smoothness_order),
-        "duration_s": float(t[-1] - t[0] + cfg.dt),
+        "duration_s": len(t) * cfg.dt,
         "path_length_m": indices.path_length(p_tool),
         "tracking_rms_mm": 1e3 * indices.tracking_rms(p_tool, reference),
         "max_joint_limit_excess_deg": math.degrees(
@@ -278,17 +321,10 @@ def provenance(config: ProtocolConfig, workers: int, wall_s: float) -> dict[str,
 
 
 def _sim_configs(config: ProtocolConfig) -> dict[str, object]:
-    """asdict(SimConfig) per (scenario, strategy), the hand fields of user 1 shown as an example."""
-    from app.sim import SimConfig
-
-    user = draw_user(config.population, config.seed, 1)
-    out = {}
-    for sc in config.scenarios:
-        for st in config.strategies:
-            c = _sim_config(SimConfig, st, sc, user)
-            out[f"{sc}/{st}"] = (dataclasses.asdict(c) if dataclasses.is_dataclass(c)
-                                 else repr(c))
-    return out
+    """asdict(SimConfig) per (scenario, strategy) for user 1, trial 1 (others differ only in
+    the hand and torque-offset fields, listed in the report's user table)."""
+    return {f"{sc}/{st}": dataclasses.asdict(sim_config(config, st, sc, 1, 1))
+            for sc in config.scenarios for st in config.strategies}
 
 
 def protocol(users: int = 3, trials: int = 3, out: Path = Path("runs/protocol"),
@@ -334,8 +370,11 @@ def protocol(users: int = 3, trials: int = 3, out: Path = Path("runs/protocol"),
                    for u in range(1, config.users + 1)]
     full_config = {"protocol": dataclasses.asdict(config), "simulation": _sim_configs(config)}
     (out / "config.json").write_text(json.dumps(full_config, indent=2, default=str) + "\n")
+    from app.sim import SimConfig
+
     text = report.render_report(rows, full_config, provenance(config, n_workers, wall),
-                                users_table, config.smoothness_filter(),
+                                users_table, config.notes(),
+                                dns_sg_deg=math.degrees(SimConfig().dns_sg),
                                 rom_prime_tol_deg=config.rom_prime_tolerance_deg,
                                 figures=figures)
     (out / "report.md").write_text(text)

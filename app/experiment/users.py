@@ -19,9 +19,10 @@ A virtual user has fixed traits (:class:`UserParams`, drawn once per user from a
   0.1-0.3 Hz) and scaled to the user's RMS (0.5-2 mm per axis).
 - r(t): a minimum-jerk fade-in over the opening rest, so the target starts exactly at p0.
 
-The hand impedance (translational stiffness 150-400 N/m, damping 10-25 N s/m, per user) is the
-spring-damper by which the simulated hand pulls the handle towards the target; the simulation
-applies it (its ``SimConfig`` fields).
+The hand impedance (per user: translational stiffness 300-700 N/m and damping 25-50 N s/m,
+rotational 10-20 N m/rad and 0.3-0.7 N m s/rad, around the simulation's defaults of 500 N/m,
+40 N s/m, 15 N m/rad, 0.5 N m s/rad) is the 6-D spring-damper by which the simulated hand pulls
+the handle towards its target pose; the simulation applies it (``SimConfig.hand_*``).
 
 Randomness (common random numbers): user traits come from ``SeedSequence(seed,
 spawn_key=(user,))``, trial noise from ``SeedSequence(seed, spawn_key=(user, trial))`` — never from
@@ -31,6 +32,7 @@ tuned per strategy.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -58,19 +60,21 @@ class UserPopulation:
     """Slow drift amplitude, RMS per axis [m]."""
     drift_cutoff_hz: tuple[float, float] = (0.1, 0.3)
     """Drift bandwidth [Hz]."""
-    hand_stiffness_n_m: tuple[float, float] = (150.0, 400.0)
+    hand_stiffness_n_m: tuple[float, float] = (300.0, 700.0)
     """Translational stiffness of the hand holding the handle [N/m]."""
-    hand_damping_ns_m: tuple[float, float] = (10.0, 25.0)
+    hand_damping_ns_m: tuple[float, float] = (25.0, 50.0)
     """Translational damping of the hand [N s/m]."""
+    hand_stiffness_rot_nm_rad: tuple[float, float] = (10.0, 20.0)
+    """Rotational stiffness of the grip [N m/rad]."""
+    hand_damping_rot_nms_rad: tuple[float, float] = (0.3, 0.7)
+    """Rotational damping of the grip [N m s/rad]."""
     rest_s: float = 0.5
     """Rest at p0 before the first and after the last stroke [s]."""
     max_duration_s: float = 40.0
     """Longest nominal trial [s]."""
 
     def __post_init__(self) -> None:
-        for name in ("mean_speed_m_s", "stroke_cv", "dwell_s", "tremor_rms_m", "tremor_freq_hz",
-                     "drift_rms_m", "drift_cutoff_hz", "hand_stiffness_n_m",
-                     "hand_damping_ns_m"):
+        for name in _trait_names():
             lo, hi = getattr(self, name)
             if not 0.0 <= lo <= hi:
                 raise ValueError(f"{name}: need 0 <= lo <= hi, got {(lo, hi)}")
@@ -94,6 +98,13 @@ class UserParams:
     drift_cutoff_hz: float
     hand_stiffness_n_m: float
     hand_damping_ns_m: float
+    hand_stiffness_rot_nm_rad: float
+    hand_damping_rot_nms_rad: float
+
+
+def _trait_names() -> list[str]:
+    """The drawn traits: the fields of :class:`UserParams` but ``user``."""
+    return [f.name for f in dataclasses.fields(UserParams) if f.name != "user"]
 
 
 class HandTrajectory(NamedTuple):
@@ -122,9 +133,7 @@ def trial_rng(seed: int, user: int, trial: int) -> np.random.Generator:
 def draw_user(population: UserPopulation, seed: int, user: int) -> UserParams:
     """User ``user``'s traits, each uniform in its population range (seeded by (seed, user))."""
     rng = user_rng(seed, user)
-    names = ("mean_speed_m_s", "stroke_cv", "dwell_s", "tremor_rms_m", "tremor_freq_hz",
-             "drift_rms_m", "drift_cutoff_hz", "hand_stiffness_n_m", "hand_damping_ns_m")
-    values = {n: float(rng.uniform(*getattr(population, n))) for n in names}
+    values = {n: float(rng.uniform(*getattr(population, n))) for n in _trait_names()}
     return UserParams(user=user, **values)
 
 
