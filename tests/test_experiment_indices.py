@@ -377,7 +377,7 @@ def _synthetic_rows(seed: int = 0, paper_like: bool = True) -> list[dict[str, ob
                         "tracking_rms_mm": 2.0, "max_joint_limit_excess_deg": 0.0,
                         "max_rom_prime_excess_deg": 0.5 if paper_like else 5.0,
                         "ns0_deg": 0.0, "ns_min_deg": -d / 2, "ns_max_deg": d / 2,
-                        "path_scale": 1.0, "reference_length_m": 1.0, "final_status": "ok"})
+                        "path_scale": 1.0, "reference_length_m": 1.0, "statuses": "ok"})
     return rows
 
 

@@ -257,16 +257,21 @@ def render_report(rows: Sequence[Row], config: Mapping[str, object],
         L.append(f"| {c.claim} | {c.paper} | {c.this_run} | {_holds(c)} |")
     L.append("")
 
-    L += ["## Other measures (median over trials)", "",
+    L += ["## Other measures (median over trials; excesses: worst trial)", "",
           "| scenario | strategy | duration [s] | path length [m] | tracking RMS [mm] | "
-          "max joint-limit excess [deg] | max ROM' excess [deg] |", "|---|---|---|---|---|---|---|"]
+          "max joint-limit excess [deg] | max ROM' excess [deg] | statuses seen |",
+          "|---|---|---|---|---|---|---|---|"]
     for sc in SCENARIOS:
         for st in STRATEGIES:
-            vals = [quartiles(column(rows, k, sc, st)).median for k in
-                    ("duration_s", "path_length_m", "tracking_rms_mm",
-                     "max_joint_limit_excess_deg", "max_rom_prime_excess_deg")]
+            vals = [quartiles(column(rows, k, sc, st)).median
+                    for k in ("duration_s", "path_length_m", "tracking_rms_mm")]
+            vals += [float(np.max(v)) if v.size else math.nan
+                     for v in (column(rows, k, sc, st) for k in
+                               ("max_joint_limit_excess_deg", "max_rom_prime_excess_deg"))]
+            seen = sorted({x for r in rows if r["scenario"] == sc and r["strategy"] == st
+                           for x in str(r.get("statuses", "")).split(";") if x})
             L.append(f"| {sc} | {st} | {_fmt(vals[0])} | {_fmt(vals[1], 3)} | {_fmt(vals[2], 2)} "
-                     f"| {_fmt(vals[3], 2)} | {_fmt(vals[4], 2)} |")
+                     f"| {_fmt(vals[3], 2)} | {_fmt(vals[4], 2)} | {', '.join(seen)} |")
     L.append("")
 
     if users:

@@ -43,12 +43,13 @@ T_TOOL_HANDLE = np.linalg.inv(T_FLANGE_TOOL) @ T_FLANGE_HANDLE
 COLUMNS = ("scenario", "strategy", "user", "trial", "ns_range_deg", "constraint_proximity_deg",
            "smoothness", "duration_s", "path_length_m", "tracking_rms_mm",
            "max_joint_limit_excess_deg", "max_rom_prime_excess_deg", "ns0_deg", "ns_min_deg",
-           "ns_max_deg", "path_scale", "reference_length_m", "final_status")
+           "ns_max_deg", "path_scale", "reference_length_m", "statuses")
 """Columns of results.csv, in order."""
 
 SERIES_KEYS = ("t", "q", "ns", "ns_des", "rom_lo", "rom_hi", "romp_lo", "romp_hi", "cont_lo",
                "cont_hi", "stiffness", "p_tool", "R_tool", "hand_force")
-"""Records taken from ``Simulation.history`` into DIR/series/*.npz (those present)."""
+"""Records taken from ``Simulation.history`` into DIR/series/*.npz (float32 but t), with the
+hand's p_target and p_ref (N, 3) and the stroke index (N,)."""
 
 
 @dataclass(frozen=True)
@@ -167,20 +168,9 @@ def sim_config(config: ProtocolConfig, strategy: str, scenario: str, user: int, 
                      torque_offset=torque_offsets(config, user, trial))
 
 
-def _rotation_matrices(hist: dict) -> np.ndarray:
-    if "R_tool" in hist:
-        return np.asarray(hist["R_tool"])
-    q = np.asarray(hist["quat_tool"], dtype=float)  # wxyz
-    w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
-
-
 def run_trial(task: TrialTask) -> dict[str, object]:
     """Run one trial; returns its results.csv row (and writes its series if asked)."""
-    from app.sim import Simulation
+    from app.sim import Simulation, status_name
 
     cfg = task.config
     user = draw_user(cfg.population, cfg.seed, task.user)
@@ -196,8 +186,9 @@ def run_trial(task: TrialTask) -> dict[str, object]:
         sim.set_hand_target(targets[k])
         sim.step(1)
     hist = sim.history(n * cfg.dt)
-    hist = {k: np.asarray(v)[-n:] for k, v in hist.items()}
-    status = str(getattr(sim.state, "status", ""))
+    if len(hist["t"]) != n:
+        raise RuntimeError(f"history returned {len(hist['t'])} rows for {n} steps")
+    statuses = sorted({status_name(int(b)) for b in np.unique(hist["status"])})
 
     t = hist["t"]
     ns = hist["ns"]
@@ -223,15 +214,10 @@ def run_trial(task: TrialTask) -> dict[str, object]:
         "ns_max_deg": math.degrees(float(np.max(ns))),
         "path_scale": path.scale,
         "reference_length_m": float(path.stroke_lengths().sum()),
-        "final_status": status.replace(",", ";").replace("\n", " "),
+        "statuses": ";".join(statuses),
     }
     if task.series_dir is not None:
-        out = {k: np.asarray(hist[k]) for k in SERIES_KEYS if k in hist}
-        if "R_tool" not in out and "quat_tool" in hist:
-            out["R_tool"] = _rotation_matrices(hist)
-        for k, v in out.items():
-            if k != "t" and v.dtype == np.float64:
-                out[k] = v.astype(np.float32)
+        out = {k: hist[k] if k == "t" else hist[k].astype(np.float32) for k in SERIES_KEYS}
         out["p_target"] = hand.p_target.astype(np.float32)
         out["p_ref"] = hand.p_ref.astype(np.float32)
         out["stroke"] = hand.stroke.astype(np.int8)
@@ -293,7 +279,7 @@ def read_csv(path: Path) -> list[dict[str, object]]:
             for k, v in r.items():
                 if k in ("user", "trial"):
                     row[k] = int(v)
-                elif k in ("scenario", "strategy", "final_status"):
+                elif k in ("scenario", "strategy", "statuses"):
                     row[k] = v
                 else:
                     row[k] = float(v)
