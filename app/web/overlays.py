@@ -4,7 +4,12 @@ Bands, from the circle outwards: joint-limit feasibility on the circle itself (f
 infeasible red), the predefined ROM (blue, 1.10 r), the current ROM' (orange, 1.20 r); the
 continuity bounds ns_i, ns̄_i as red ticks; the elbow indicator (a line from the centre and a
 marker coloured by the stiffness K) and a ghost marker at ns_des. Labels are in degrees.
-Assigning unchanged values sends nothing (viser deduplicates), so ``update`` runs every frame.
+
+Cheap to update every frame: the nodes live in the circle's own frame ``/overlay`` (origin at
+the centre, x = u_cos, y = u_sin), drawn on the unit circle and scaled by the radius. While the
+arm moves, mostly that frame's pose changes; arcs are re-sent only when their bounds move by
+more than ``ANGLE_STEP``, the radius only by more than ``RADIUS_STEP``, and nothing unchanged is
+passed to viser at all (each assignment costs tens of microseconds).
 """
 
 from __future__ import annotations
@@ -27,7 +32,12 @@ GHOST = (160, 160, 255)
 
 ROM_SCALE = 1.10
 ROM_PRIME_SCALE = 1.20
-_EMPTY = np.zeros((1, 2, 3))
+ANGLE_STEP = math.radians(0.1)  # arcs are redrawn when a bound moves more than this [rad]
+RADIUS_STEP = 0.0005  # [m]
+POSE_STEP = 1e-5  # [m] and [rad]: the circle frame is re-sent when it moved more than this
+_EMPTY = np.zeros((1, 2, 3), dtype=np.float32)
+_UNIT = geo.ElbowCircle(np.zeros(3), 1.0, np.array([0.0, 0.0, -1.0]), np.array([1.0, 0, 0]),
+                        np.array([0.0, 1.0, 0]))
 
 
 @dataclass(frozen=True)
@@ -52,87 +62,137 @@ class OverlayData:
     """Colour of the elbow marker (the stiffness gauge colour in the simulator)."""
 
 
+def circle_frame(c: geo.ElbowCircle) -> tuple[np.ndarray, np.ndarray]:
+    """(wxyz, position) of the circle's frame: x = u_cos, y = u_sin, z = -axis (right-handed)."""
+    R = np.column_stack([c.u_cos, c.u_sin, -c.axis])
+    return geo.wxyz_from_matrix(R), c.centre
+
+
+def _q(x: float, step: float) -> float:
+    return round(x / step) * step if math.isfinite(x) else x
+
+
 class ElbowOverlay:
     """Scene nodes under ``prefix`` on a ViserServer or ClientHandle's scene."""
 
-    def __init__(self, scene, prefix: str = "/overlay", thickness: float = 0.006) -> None:
-        self._scene = scene
+    def __init__(self, scene, prefix: str = "/overlay", thickness: float = 3.0) -> None:
         p = prefix.rstrip("/")
-        add = scene.add_line_segments
+        self._sent: dict[tuple[int, str], object] = {}
+
+        def lines(name, colour, width):
+            return scene.add_line_segments(f"{p}/{name}", _EMPTY, colour, thickness=width,
+                                           thickness_units="screen")
+
         self.root = scene.add_frame(p, show_axes=False)
-        self.circle = add(f"{p}/circle", _EMPTY, (150, 150, 150), thickness=thickness * 0.4)
-        self.feasible = add(f"{p}/feasible", _EMPTY, FEASIBLE, thickness=thickness)
-        self.infeasible = add(f"{p}/infeasible", _EMPTY, INFEASIBLE, thickness=thickness)
-        self.rom = add(f"{p}/rom", _EMPTY, ROM, thickness=thickness)
-        self.rom_prime = add(f"{p}/rom_prime", _EMPTY, ROM_PRIME, thickness=thickness)
-        self.ticks = add(f"{p}/ticks", _EMPTY, TICK, thickness=thickness * 1.2)
-        self.indicator = add(f"{p}/indicator", _EMPTY, INDICATOR, thickness=thickness * 0.6)
+        self.circle = lines("circle", (150, 150, 150), thickness * 0.5)
+        self.feasible = lines("feasible", FEASIBLE, thickness)
+        self.infeasible = lines("infeasible", INFEASIBLE, thickness)
+        self.rom = lines("rom", ROM, thickness)
+        self.rom_prime = lines("rom_prime", ROM_PRIME, thickness)
+        self.ticks = lines("ticks", TICK, thickness * 1.2)
+        self.indicator = lines("indicator", INDICATOR, thickness * 0.7)
+        self._scaled = (self.circle, self.feasible, self.infeasible, self.rom, self.rom_prime,
+                        self.ticks, self.indicator)
         self.marker = scene.add_icosphere(f"{p}/elbow", radius=0.035, color=INDICATOR)
-        self.ghost = scene.add_icosphere(f"{p}/ns_des", radius=0.02, color=GHOST, opacity=0.45)
+        self.ghost = scene.add_icosphere(f"{p}/ns_des", radius=0.025, color=GHOST, opacity=0.45,
+                                         visible=False)
         lab = {"font_screen_scale": 0.75}
-        self.ns_label = scene.add_label(f"{p}/ns_label", "", anchor="bottom-center", **lab)
+        self.ns_label = scene.add_label(f"{p}/ns_label", "", anchor="top-center", **lab)
         # Lower bounds hang below their point, upper bounds stand above it: no overlap when
         # the two bounds of an interval nearly meet (an almost full circle).
-        anchors = ("top-center", "bottom-center")
         self.cont_labels = [scene.add_label(f"{p}/cont_{i}", "", anchor=a, **lab)
-                            for i, a in enumerate(anchors)]
-        self.rom_labels = [scene.add_label(f"{p}/rom_{i}", "", anchor=a, **lab)
-                           for i, a in enumerate(anchors)]
-        self.romp_labels = [scene.add_label(f"{p}/romp_{i}", "", anchor=a, **lab)
-                            for i, a in enumerate(anchors)]
-        for h in (*self.rom_labels, *self.romp_labels, self.ghost):
-            h.visible = False
+                            for i, a in enumerate(("top-center", "bottom-center"))]
+        self.rom_label = scene.add_label(f"{p}/rom_label", "", anchor="center-left",
+                                         visible=False, **lab)
+        _set_lines(self.circle, geo.arcs_segments(_UNIT, [(-math.pi, math.pi)], 1.0,
+                                                  math.radians(6.0)))
+
+    # --- change-filtered assignment ------------------------------------------------------------
+
+    def _assign(self, handle, prop: str, value, key=None) -> None:
+        """``handle.prop = value`` unless ``key`` (default: value) equals what was last sent."""
+        k = (id(handle), prop)
+        key = value if key is None else key
+        if self._sent.get(k) == key:
+            return
+        self._sent[k] = key
+        setattr(handle, prop, value)
+
+    def _lines(self, handle, key, make) -> None:
+        """Redraw a line-segments node from ``make()`` when ``key`` changed (hide if empty)."""
+        k = (id(handle), "points")
+        if self._sent.get(k) == key:
+            return
+        self._sent[k] = key
+        _set_lines(handle, make())
+
+    # --- the frame -------------------------------------------------------------------------------
 
     def update(self, d: OverlayData) -> None:
         """Redraw from ``d`` (call inside ``atomic()``)."""
         c = d.circle
-        self.root.visible = c is not None
+        self._assign(self.root, "visible", c is not None)
         if c is None:
             return
-        full = [(-math.pi, math.pi)]
-        _set(self.circle, geo.arcs_segments(c, full, 1.0, math.radians(6.0)))
-        _set(self.feasible, geo.arcs_segments(c, list(d.feasible)))
-        _set(self.infeasible, geo.arcs_segments(c, geo.complement_arcs(list(d.feasible))))
-        elbow = geo.circle_point(c, d.ns)
-        self.indicator.points = np.array([[c.centre, elbow]])
-        self.marker.position = elbow
-        self.marker.color = d.marker_colour
-        self.ns_label.position = geo.circle_point(c, d.ns, 1.35)
-        self.ns_label.text = f"ns {geo.deg(d.ns)}"
+        wxyz, centre = circle_frame(c)
+        key = tuple(np.round(np.concatenate([wxyz, centre]) / POSE_STEP).astype(np.int64))
+        self._assign(self.root, "wxyz", wxyz, ("pose", key))
+        self._assign(self.root, "position", centre, ("pose", key))
+        r = max(_q(c.radius, RADIUS_STEP), RADIUS_STEP)
+        for h in self._scaled:
+            self._assign(h, "scale", r)
 
-        bounds = [] if d.continuity is None else list(d.continuity)
+        a = ANGLE_STEP
+        feasible = tuple((_q(lo, a), _q(hi, a)) for lo, hi in d.feasible)
+        self._lines(self.feasible, feasible, lambda: geo.arcs_segments(_UNIT, feasible))
+        self._lines(self.infeasible, feasible,
+                    lambda: geo.arcs_segments(_UNIT, geo.complement_arcs(feasible)))
+
+        ns = _q(d.ns, a)
+        self._lines(self.indicator, ns, lambda: np.array([[np.zeros(3),
+                                                           geo.circle_point(_UNIT, ns)]]))
+        self._assign(self.marker, "position", tuple(geo.circle_point(_UNIT, ns) * r))
+        self._assign(self.marker, "color", tuple(d.marker_colour))
+        self._assign(self.ns_label, "text", f"ns {geo.deg(d.ns)}")
+
+        bounds = () if d.continuity is None else tuple(_q(b, a) for b in d.continuity)
         if not all(map(math.isfinite, bounds)):
-            bounds = []
-        _set(self.ticks, geo.tick_segments(c, bounds))
+            bounds = ()
+        self._lines(self.ticks, bounds, lambda: geo.tick_segments(_UNIT, bounds))
         for i, lab in enumerate(self.cont_labels):
             if i < len(bounds):
-                name = "ns_i" if i == 0 else "ns̄_i"
-                lab.position = geo.circle_point(c, bounds[i], 1.45 + 0.25 * i)
-                lab.text = f"{name} {geo.deg(bounds[i])}"
-            lab.visible = i < len(bounds)
+                pos = tuple(geo.circle_point(_UNIT, bounds[i], 1.45 + 0.25 * i) * r)
+                self._assign(lab, "position", pos)
+                self._assign(lab, "text", f"{'ns_i' if i == 0 else 'ns̄_i'} {geo.deg(bounds[i])}")
+            self._assign(lab, "visible", i < len(bounds))
 
-        for handle, labels, arc, scale, name in (
-                (self.rom, self.rom_labels, d.rom, ROM_SCALE, "ROM"),
-                (self.rom_prime, self.romp_labels, d.rom_prime, ROM_PRIME_SCALE, "ROM'")):
+        texts = []
+        for handle, arc, scale, name in ((self.rom, d.rom, ROM_SCALE, "ROM"),
+                                         (self.rom_prime, d.rom_prime, ROM_PRIME_SCALE, "ROM'")):
             ok = arc is not None and all(map(math.isfinite, arc)) and arc[1] >= arc[0]
+            arc_q = (_q(arc[0], a), _q(arc[1], a)) if ok else None
+            self._lines(handle, arc_q, lambda arc_q=arc_q, scale=scale: (
+                geo.arcs_segments(_UNIT, [arc_q], scale) if arc_q else np.zeros((0, 2, 3))))
             if ok:
-                _set(handle, geo.arcs_segments(c, [arc], scale))
-                for lab, value in zip(labels, arc, strict=True):
-                    lab.position = geo.circle_point(c, value, scale + 0.1)
-                    lab.text = f"{name} {geo.deg(value)}"
-            else:
-                handle.visible = False
-            for lab in labels:
-                lab.visible = ok
-        if d.ns_des is not None and math.isfinite(d.ns_des):
-            self.ghost.position = geo.circle_point(c, d.ns_des)
-        self.ghost.visible = d.ns_des is not None and math.isfinite(d.ns_des)
+                texts.append(f"{name} {geo.interval_deg(arc)}")
+        if texts:  # one label for both bands, outside the middle of the ROM
+            arc = d.rom if d.rom is not None else d.rom_prime
+            mid = _q(0.5 * (arc[0] + arc[1]), a)
+            self._assign(self.rom_label, "position", tuple(geo.circle_point(_UNIT, mid, 1.55) * r))
+            self._assign(self.rom_label, "text", "\n".join(texts))
+        self._assign(self.rom_label, "visible", bool(texts))
+
+        ghost = d.ns_des is not None and math.isfinite(d.ns_des)
+        if ghost:
+            self._assign(self.ghost, "position",
+                         tuple(geo.circle_point(_UNIT, _q(d.ns_des, a)) * r))
+        self._assign(self.ghost, "visible", ghost)
 
     def remove(self) -> None:
         self.root.remove()
 
 
-def _set(handle, segments: np.ndarray) -> None:
+def _set_lines(handle, segments: np.ndarray) -> None:
     """Show ``segments`` on a line-segments handle, or hide it when there are none."""
     if len(segments) == 0:
         handle.visible = False

@@ -113,9 +113,8 @@ class Panels:
             self.capture_hi = gui.add_button("Capture elbow as upper bound")
             self.rom_text = gui.add_markdown("")
             self.numbers = {}
-            for s in SETTINGS:
-                self.numbers[s.field] = gui.add_number(s.label, 0.0, min=s.minimum,
-                                                       max=s.maximum, step=s.step)
+            for s in SETTINGS:  # no min/max here: the simulation validates (and says why)
+                self.numbers[s.field] = gui.add_number(s.label, s.minimum, step=s.step)
         self._bind(self.rom_width, ROM_WIDTH)
         for s in SETTINGS:
             self._bind(self.numbers[s.field], s)
@@ -130,7 +129,8 @@ class Panels:
                          ("ROM' lo", "#ff9620", 1), ("ROM' hi", "#ff9620", 1),
                          ("ns_i", "#dc2828", 1), ("ns̄_i", "#dc2828", 1))
             self.plot_ns = gui.add_uplot(
-                (np.zeros(2),) * 7, _series("t [s]", ns_series), title="ns [deg]",
+                (np.zeros(2),) * 7, _series("t [s]", ns_series),
+                title="ns [deg] (bounds drawn within ±90°)",
                 scales={"x": {"time": False, "auto": True}}, aspect=1.6)
             self.plot_k = gui.add_uplot(
                 empty, _series("t [s]", (("K [N·m/rad]", "#40be50", 2),)), title="stiffness K",

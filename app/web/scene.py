@@ -45,15 +45,19 @@ class FastUrdf(ViserUrdf):
             self._fast.append((frame, index, geo.wxyz_from_matrix(origin[:3, :3]),
                                axis / np.linalg.norm(axis)))
             frame.position = origin[:3, 3]
+            if index < 0:
+                frame.wxyz = self._fast[-1][2]
+        self._q_sent = np.full(len(self._names), np.nan)
 
-    def update_cfg(self, configuration: np.ndarray) -> None:
+    def update_cfg(self, configuration: np.ndarray, tol: float = 1e-7) -> None:
+        """Draw joint angles q [rad]; joints that moved less than ``tol`` are not re-sent."""
         q = np.asarray(configuration, dtype=float)
         for frame, index, q_origin, axis in self._fast:
-            if index < 0:
-                frame.wxyz = q_origin
+            if index < 0 or abs(q[index] - self._q_sent[index]) <= tol:
                 continue
             h = 0.5 * float(q[index])
             frame.wxyz = _qmul(q_origin, (math.cos(h), *(math.sin(h) * axis)))
+            self._q_sent[index] = q[index]
 
 
 def _qmul(a, b) -> tuple[float, float, float, float]:
@@ -63,8 +67,12 @@ def _qmul(a, b) -> tuple[float, float, float, float]:
             aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
 
 
-def set_pose(handle, T: np.ndarray) -> None:
-    """Place a scene node at a 4x4 pose."""
+def set_pose(handle, T: np.ndarray, tol: float = 0.0) -> None:
+    """Place a scene node at a 4x4 pose (unless it is within ``tol`` [m, rad] of it already)."""
+    if tol > 0.0:
+        dp, dr = geo.pose_distance(T, geo.pose(handle.wxyz, handle.position))
+        if dp <= tol and dr <= tol:
+            return
     handle.wxyz = geo.wxyz_from_matrix(T[:3, :3])
     handle.position = T[:3, 3]
 
@@ -81,7 +89,7 @@ class RobotScene:
                        plane_color=(235, 235, 238), plane_opacity=0.6)
         self.robot = FastUrdf(target, urdf_path)
         self.q_shown = np.full(7, np.nan)
-        self.microscope = _add_microscope(scene) if obstacle else None
+        self.microscope = Microscope(scene) if obstacle else None
         self.tool = scene.add_transform_controls("/tool", scale=0.18, line_width=3.0,
                                                  depth_test=False, visible=False)
         self.hand = self.elbow_push = None
@@ -93,7 +101,8 @@ class RobotScene:
                 visible=False)
         self.overlay = ElbowOverlay(scene)
         self.force = scene.add_line_segments("/hand_force", np.zeros((1, 2, 3)), (255, 0, 0),
-                                             thickness=0.008, visible=False)
+                                             thickness=6.0, thickness_units="screen",
+                                             visible=False)
 
     def show_q(self, q: np.ndarray, tol: float = 1e-6) -> bool:
         """Draw the arm at q [rad]; False (nothing sent) when it moved less than ``tol``."""
@@ -105,7 +114,7 @@ class RobotScene:
         return True
 
     def show_hand_force(self, T_base_handle: np.ndarray, force: np.ndarray | None,
-                        colour: tuple[int, int, int], scale: float = 0.01) -> None:
+                        colour: tuple[int, int, int], scale: float = 0.02) -> None:
         """An arrow-like segment from the handle along the hand force (scale [m/N])."""
         if force is None or not np.all(np.isfinite(force)) or np.linalg.norm(force) < 0.05:
             self.force.visible = False
@@ -124,21 +133,43 @@ class RobotScene:
             self.elbow_push.visible = False
 
 
-def _add_microscope(scene) -> viser.SceneNodeHandle:
-    """The scenario-B microscope (head, arm, stand) as drawn from app.model's constants."""
-    x, y, z = model.MICROSCOPE_POS
-    r, hh = model.MICROSCOPE_HEAD_RADIUS, model.MICROSCOPE_HEAD_HALF_HEIGHT
-    dy = model.MICROSCOPE_STAND_OFFSET_Y
-    top = hh + 0.04
-    grey = (215, 218, 224)
-    root = scene.add_frame("/microscope", show_axes=False, position=(x, y, z))
-    scene.add_cylinder("/microscope/head", radius=r, height=2 * hh, color=grey)
-    scene.add_box("/microscope/arm", color=grey, dimensions=(0.06, dy, 0.06),
-                  position=(0.0, 0.5 * dy, top))
-    column = z + top
-    scene.add_cylinder("/microscope/stand", radius=0.04, height=column, color=grey,
-                       position=(0.0, dy, top - 0.5 * column))
-    return root
+class Microscope:
+    """The scenario-B microscope as app.model builds it: head, arm and floor stand."""
+
+    def __init__(self, scene) -> None:
+        r, hh = model.MICROSCOPE_HEAD_RADIUS, model.MICROSCOPE_HEAD_HALF_HEIGHT
+        dy = model.MICROSCOPE_STAND_OFFSET_Y
+        grey = (215, 218, 224)
+        self.root = scene.add_frame("/microscope", show_axes=False, visible=False)
+        self.head = scene.add_cylinder("/microscope/head", radius=r, height=2 * hh,
+                                       color=grey)
+        self.arm = scene.add_box("/microscope/arm", color=grey, dimensions=(0.06, dy, 0.06),
+                                 position=(0.0, 0.5 * dy, hh + 0.04))
+        self.stand = scene.add_cylinder("/microscope/stand", radius=0.04, height=1.0,
+                                        color=grey)
+
+    def place(self, obstacle: dict | None) -> None:
+        """Show the microscope at ``Simulation.obstacle`` ({"pos", "radius", "half_height"}
+        [m]) or hide it (None: scenario A)."""
+        if obstacle is None:
+            self.root.visible = False
+            return
+        x, y, z = (float(v) for v in obstacle["pos"])
+        hh, r = float(obstacle["half_height"]), float(obstacle["radius"])
+        top = hh + 0.04  # the arm's height above the head centre (app.model)
+        dy = model.MICROSCOPE_STAND_OFFSET_Y
+        self.root.position = (x, y, z)
+        self.head.radius, self.head.height = r, 2 * hh
+        self.arm.position = (0.0, 0.5 * dy, top)
+        column = z + top
+        self.stand.height = column
+        self.stand.position = (0.0, dy, top - 0.5 * column)
+        self.root.visible = True
+
+
+def place_microscope(scene: RobotScene, obstacle: dict | None) -> None:
+    if scene.microscope is not None:
+        scene.microscope.place(obstacle)
 
 
 def T_base_tool_of(q: np.ndarray) -> np.ndarray:

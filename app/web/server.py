@@ -25,7 +25,7 @@ class App:
     server: viser.ViserServer
     shared: bool = False
     simulator: bool = True
-    fps: float = 60.0
+    fps: float = 45.0
     sim_factory: object = None
     sessions: dict[int, Session] = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
@@ -72,13 +72,13 @@ class App:
 
 
 def start(host: str = "127.0.0.1", port: int = 8080, shared: bool = False,
-          simulator: bool = True, fps: float = 60.0, verbose: bool = False,
+          simulator: bool = True, fps: float = 45.0, verbose: bool = False,
           sim_factory=None) -> App:
     """Start a server and its sessions (returns at once; ``stop`` ends both)."""
     server = viser.ViserServer(host=host, port=port, label="nso-sim", verbose=verbose)
     server.gui.configure_theme(control_width="large", dark_mode=False, show_share_button=False)
-    server.initial_camera.position = (0.55, -1.45, 1.15)
-    server.initial_camera.look_at = (-0.3, 0.05, 0.6)
+    server.initial_camera.position = (1.3, 0.05, 0.95)
+    server.initial_camera.look_at = (0.2, 0.2, 0.35)
     try:
         return App(server, shared=shared, simulator=simulator, fps=fps, sim_factory=sim_factory)
     except BaseException:

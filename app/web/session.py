@@ -11,6 +11,7 @@ from __future__ import annotations
 import threading
 import time
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -24,12 +25,16 @@ from app.web.overlays import OverlayData
 from app.web.panels import Panels
 from app.web.scene import RobotScene, set_pose
 
+# A tab may close while its loop is publishing a frame; viser then warns that the messages will
+# never be delivered, which is expected here (the session is being closed).
+warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
+
 
 class Session:
     """A view on ``target`` (a server: shared by every tab; a client: one tab) and its loop."""
 
     def __init__(self, target: viser.ViserServer | viser.ClientHandle, *,
-                 simulator: bool = True, fps: float = 60.0,
+                 simulator: bool = True, fps: float = 45.0,
                  urdf_path: Path = model.URDF_PATH, sim_factory=None,
                  q_start: np.ndarray | None = None) -> None:
         self.target = target

@@ -25,6 +25,8 @@ class PoseSmoother:
         self.tau = tau
         self._p = [np.zeros(3), np.zeros(3)]
         self._q = [np.array([1.0, 0, 0, 0]), np.array([1.0, 0, 0, 0])]
+        self._target: np.ndarray | None = None
+        self._q_target = self._q[0]
 
     def reset(self, T: np.ndarray) -> None:
         """Snap both stages to the pose T (e.g. when the gizmo is grabbed)."""
@@ -35,7 +37,9 @@ class PoseSmoother:
     def advance(self, target: np.ndarray, dt: float) -> np.ndarray:
         """Advance by dt [s] towards the 4x4 target; returns the smoothed 4x4 pose."""
         a = 1.0 - math.exp(-dt / self.tau)
-        p_t, q_t = target[:3, 3], geo.wxyz_from_matrix(target[:3, :3])
+        if target is not self._target:  # convert each new target once
+            self._target, self._q_target = target, geo.wxyz_from_matrix(target[:3, :3])
+        p_t, q_t = target[:3, 3], self._q_target
         self._p[0] = self._p[0] + a * (p_t - self._p[0])
         self._p[1] = self._p[1] + a * (self._p[0] - self._p[1])
         self._q[0] = geo.slerp(self._q[0], q_t, a)

@@ -1,0 +1,373 @@
+"""The simulation side of a session: real-time stepping, the hand, settings, publishing.
+
+Each frame (``Session`` calls ``frame`` ~60 times a second from its loop thread):
+
+1. commands and settings from the panels are applied (``Simulation.configure`` validates; a
+   refused value is reported on the page and the panel shows the previous one again);
+2. the hand: while the ``/hand`` gizmo is held, its pose is the target, smoothed between the
+   browser's ~50 ms updates (app.web.smoothing) and passed to ``set_hand_target`` every
+   ``CHUNK`` steps; releasing it releases the hand (the robot stays where it is);
+3. the simulation advances to wall-clock time in 1 ms steps (lagging more than ``MAX_LAG`` is
+   dropped, which shows as a real-time factor below 1);
+4. the frame is published: robot, overlay and gizmos every frame (only what changed is sent),
+   gauges and status at ~15 Hz, plots at ~4 Hz.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from collections import deque
+
+import numpy as np
+
+from app import kinematics as kin
+from app.web import geometry as geo
+from app.web.inputs import Command, Snapshot
+from app.web.overlays import OverlayData
+from app.web.scene import place_microscope, set_pose
+from app.web.smoothing import PoseSmoother
+
+DT = 0.001  # physics step [s]
+CHUNK = 5  # steps between two updates of the smoothed hand target (200 Hz)
+MAX_LAG = 0.1  # [s] behind wall-clock time beyond which time is dropped
+PLOT_SECONDS = 10.0
+PLOT_POINTS = 400
+RECORD_EVERY = 5  # record at 200 Hz
+RECORD_MAX_ROWS = 200 * 600  # 10 min
+GAUGE_PERIOD = 1.0 / 15.0
+PLOT_PERIOD = 0.25
+
+
+def default_factory(strategy: str = "NSO", scenario: str = "B"):
+    from app.sim import SimConfig, Simulation
+
+    return Simulation(SimConfig(strategy=strategy, scenario=scenario))
+
+
+class SimLoop:
+    """Owns one ``Simulation``; driven by its session's loop thread only."""
+
+    def __init__(self, session, sim_factory=None) -> None:
+        self.session = session
+        self.sim = (sim_factory or default_factory)()
+        self.smoother = PoseSmoother(tau=0.02)
+        self.paused = False
+        self._debt = 0.0
+        self._wall = time.perf_counter()
+        self._rtf_window: deque[tuple[float, float]] = deque(maxlen=120)
+        self._hand_seq = 0
+        self._hand_on = False
+        self._elbow_on = False
+        self.elbow_push_enabled = False
+        self._recording: list[dict[str, np.ndarray]] | None = None
+        self._rec_last_t = -math.inf
+        self._rec_rows = 0
+        self.recorded: bytes | None = None
+        self._next_gauges = self._next_plots = 0.0
+        self.steps = 0
+        self._sync_scene_to_sim()
+
+    def close(self) -> None:
+        """Nothing to free beyond memory (the Simulation holds no thread or file)."""
+
+    def current_q(self) -> np.ndarray | None:
+        return self.sim.state.q.copy()
+
+    def set_paused(self, paused: bool) -> None:
+        self.paused = paused
+        self._wall = time.perf_counter()
+        self._debt = 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time / wall-clock time over the last ~2 s."""
+        w = self._rtf_window
+        if len(w) < 2 or w[-1][0] - w[0][0] <= 0:
+            return 1.0
+        return (w[-1][1] - w[0][1]) / (w[-1][0] - w[0][0])
+
+    # --- one frame -----------------------------------------------------------------------------
+
+    def frame(self, snap: Snapshot, settings: dict, commands: list[Command]) -> None:
+        for cmd in commands:
+            self._command(cmd)
+        for name, value in settings.items():
+            self._setting(name, value)
+        if self.paused:
+            return
+        self._hand(snap)
+        self._elbow(snap)
+        self._advance(snap)
+        self._publish(snap)
+
+    def _advance(self, snap: Snapshot) -> None:
+        now = time.perf_counter()
+        self._debt += now - self._wall
+        self._wall = now
+        if self._debt > MAX_LAG:
+            self._debt = MAX_LAG
+        n = int(self._debt / DT)
+        self._debt -= n * DT
+        held = snap.hand.held and snap.hand.value is not None
+        while n > 0:
+            k = min(CHUNK, n)
+            if held:
+                self.sim.set_hand_target(self.smoother.advance(snap.hand.value, k * DT))
+            self.sim.step(k)
+            n -= k
+            self.steps += k
+        self._rtf_window.append((time.perf_counter(), self.steps * DT))
+
+    def _hand(self, snap: Snapshot) -> None:
+        held = snap.hand.held and snap.hand.value is not None
+        if held and (not self._hand_on or snap.hand.seq != self._hand_seq):
+            self.smoother.reset(self.sim.state.T_base_handle)  # start from where the hand is
+            self._hand_seq = snap.hand.seq
+        if not held and self._hand_on:
+            self.sim.set_hand_target(None)  # released: the compliant robot stays put
+        self._hand_on = held
+
+    def _elbow(self, snap: Snapshot) -> None:
+        held = (self.elbow_push_enabled and snap.elbow.held
+                and snap.elbow.value is not None)
+        if held:
+            self.sim.set_elbow_push(snap.elbow.value)
+        elif self._elbow_on:
+            self.sim.set_elbow_push(None)
+        self._elbow_on = held
+
+    # --- panels -> simulation ----------------------------------------------------------------
+
+    def _command(self, cmd: Command) -> None:
+        panels = self.session.panels
+        if cmd.name == "reset":
+            self.sim.reset(scenario=cmd.args.get("scenario"))
+            self._hand_on = self._elbow_on = False
+            self._sync_scene_to_sim()
+        elif cmd.name == "capture":
+            s = self.sim.state
+            lo, hi = s.rom
+            bounds = (s.ns, hi) if cmd.args["bound"] == "lower" else (lo, s.ns)
+            try:
+                self.sim.configure(rom_bounds=bounds)
+                panels.notify(f"ROM {cmd.args['bound']} bound captured at {geo.deg(s.ns)}: "
+                              f"ROM {geo.interval_deg(bounds)}", error=False)
+            except ValueError as e:
+                panels.notify(f"ROM by demonstration: {e}")
+            panels.sync_settings(self.sim.config)
+        elif cmd.name == "elbow_push":
+            self.elbow_push_enabled = bool(cmd.args["on"])
+            self.session.scene.elbow_push.visible = self.elbow_push_enabled
+        elif cmd.name == "record":
+            self._toggle_record()
+        elif cmd.name == "download":
+            self._download(cmd.args.get("client"))
+
+    def _setting(self, name: str, value) -> None:
+        panels = self.session.panels
+        config = self.sim.config
+        current = self._effective(config, name)
+        if isinstance(value, str) or current is None:
+            same = value == current
+        else:
+            same = math.isfinite(value) and abs(value - current) <= 1e-6 * max(1.0, abs(current))
+        if same:
+            return
+        try:
+            self.sim.configure(**{name: value})
+        except ValueError as e:
+            panels.notify(f"{name}: {e} — kept {self._shown(name, current)}")
+        panels.sync_settings(_Effective(self.sim.config, self))
+
+    def _effective(self, config, name: str):
+        """A setting as in force (None-valued defaults resolved: rom_width, d)."""
+        value = getattr(config, name, None)
+        if value is None and name == "rom_width":
+            return self.sim.scenario.rom_width
+        if value is None and name == "d":
+            width = config.rom_width if config.rom_width is not None else \
+                self.sim.scenario.rom_width
+            return 0.5 * width
+        return value
+
+    @staticmethod
+    def _shown(name: str, value) -> str:
+        if isinstance(value, float) and name in ("rom_width", "d", "dns_sg", "rom_center"):
+            return f"{math.degrees(value):.1f}°"
+        return f"{value:g}" if isinstance(value, float) else str(value)
+
+    def _sync_scene_to_sim(self) -> None:
+        session = self.session
+        obstacle = self.sim.obstacle
+        place_microscope(session.scene, obstacle)
+        session.panels.sync_settings(_Effective(self.sim.config, self))
+        if session.panels.scenario.value != self.sim.config.scenario:
+            session.panels.scenario.value = self.sim.config.scenario
+        self._wall = time.perf_counter()
+        self._debt = 0.0
+
+    # --- record / download ---------------------------------------------------------------------
+
+    def _toggle_record(self) -> None:
+        panels = self.session.panels
+        if self._recording is None:
+            self._recording, self._rec_rows = [], 0
+            self._rec_last_t = self.sim.state.t
+            panels.record.label = "Stop recording"
+            panels.record_text.content = "Recording…"
+            return
+        chunks, self._recording = self._recording, None
+        self.recorded = _to_csv(chunks)
+        panels.record.label = "Record"
+        panels.download.disabled = False
+        rows = sum(len(c["t"]) for c in chunks)
+        panels.record_text.content = f"Recorded {rows} rows at 200 Hz ({rows / 200:.1f} s)."
+
+    def _record_frame(self) -> None:
+        if self._recording is None:
+            return
+        h = self.sim.history(self.sim.state.t - self._rec_last_t + 0.05)
+        keep = h["t"] > self._rec_last_t + 1e-9
+        if not np.any(keep):
+            return
+        chunk = {k: v[keep] for k, v in h.items()}
+        self._rec_last_t = float(chunk["t"][-1])
+        first = (-self._rec_rows) % RECORD_EVERY
+        chunk = {k: v[first::RECORD_EVERY] for k, v in chunk.items()}
+        self._rec_rows += int(np.count_nonzero(keep))
+        self._recording.append(chunk)
+        if sum(len(c["t"]) for c in self._recording) >= RECORD_MAX_ROWS:
+            self._toggle_record()
+
+    def _download(self, client) -> None:
+        if self.recorded is None:
+            self.session.panels.notify("Nothing recorded yet: press Record, then Stop.")
+            return
+        target = client if client is not None else self.session.target
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        target.send_file_download(f"nso-sim-{stamp}.csv", self.recorded, save_immediately=True)
+
+    # --- publishing ----------------------------------------------------------------------------
+
+    def _publish(self, snap: Snapshot) -> None:
+        s = self.sim.state
+        session = self.session
+        scene, panels = session.scene, session.panels
+        config = s.config
+        self._record_frame()
+        with session.target.atomic():
+            scene.show_q(s.q)
+            scene.overlay.update(self._overlay(s))
+            if not snap.hand.held:
+                set_pose(scene.hand, s.T_base_handle, tol=1e-4)
+            if self.elbow_push_enabled and not snap.elbow.held:
+                scene.elbow_push.position = s.elbow
+            f = float(np.linalg.norm(s.hand_force))
+            scene.show_hand_force(s.T_base_handle, s.hand_force if s.hand_active else None,
+                                  geo.gauge_colour(f, 0.0, config.hand_force_max))
+            now = time.perf_counter()
+            if now >= self._next_gauges:
+                self._next_gauges = now + GAUGE_PERIOD
+                panels.show_gauges(s.stiffness, config.k_min, config.k_max, f,
+                                   config.hand_force_max)
+                panels.text(panels.status, "status", self._status_line(s))
+                panels.tick()
+            if now >= self._next_plots:
+                self._next_plots = now + PLOT_PERIOD
+                self._plots(panels)
+        session.target.flush()
+
+    def _overlay(self, s) -> OverlayData:
+        shoulder, _, wrist = kin.arm_points(s.q)
+        try:
+            circle = geo.elbow_circle(shoulder, wrist)
+            feasible = tuple(kin.feasible_ns(s.T_base_flange, kin.global_configuration(s.q)))
+        except (ValueError, kin.KinematicsError):
+            circle, feasible = None, ()
+        show_rom = s.strategy != "DP"
+        return OverlayData(
+            circle=circle, ns=s.ns, feasible=feasible, continuity=s.continuity,
+            rom=s.rom if show_rom else None,
+            rom_prime=s.rom_prime if s.strategy == "NSO" else None,
+            ns_des=s.ns_des if show_rom else None,
+            marker_colour=geo.gauge_colour(s.stiffness, s.config.k_min, s.config.k_max))
+
+    def _status_line(self, s) -> str:
+        parts = [f"**{s.strategy}** · scenario {s.config.scenario}", f"ns {geo.deg(s.ns)}"]
+        if s.continuity is None:
+            parts.append("nearest bound: ns infeasible")
+        elif math.isinf(s.continuity[0]):
+            parts.append("no continuity bound")
+        else:
+            gap = min(s.ns - s.continuity[0], s.continuity[1] - s.ns)
+            parts.append(f"nearest bound {math.degrees(gap):.1f}°")
+        if math.isfinite(s.elbow_clearance):
+            parts.append(f"elbow clearance {100 * s.elbow_clearance:.1f} cm")
+        parts.append(f"RTF {self.real_time_factor:.2f}")
+        line = " · ".join(parts)
+        warn = [] if s.status == "ok" else [s.status.replace("_", " ")]
+        warn += list(s.warnings)
+        if warn:
+            line += "  \n⚠ **" + "; ".join(warn) + "**"
+        return line
+
+    def _plots(self, panels) -> None:
+        h = self.sim.history(PLOT_SECONDS)
+        n = len(h["t"])
+        if n < 2:
+            return
+        idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
+        t = h["t"][idx]
+        ns = h["ns"][idx]
+        lo = _plot_bound(h["cont_lo"][idx], ns, -1.0)
+        hi = _plot_bound(h["cont_hi"][idx], ns, +1.0)
+        deg = np.degrees
+        panels.plot_ns.data = (t, deg(ns), deg(h["ns_des"][idx]), deg(h["romp_lo"][idx]),
+                               deg(h["romp_hi"][idx]), deg(lo), deg(hi))
+        panels.plot_k.data = (t, h["stiffness"][idx])
+        panels.plot_f.data = (t, np.linalg.norm(h["hand_force"][idx], axis=1))
+
+
+PLOT_BOUND_RANGE = math.radians(90.0)
+
+
+def _plot_bound(b: np.ndarray, ns: np.ndarray, side: float) -> np.ndarray:
+    """A continuity bound for the plot, kept within 90° of ns (uPlot needs finite data, and
+    farther bounds do not matter): inf or far -> ns ± 90°; nan (ns infeasible) -> ns."""
+    edge = ns + side * PLOT_BOUND_RANGE
+    out = np.where(np.isnan(b), ns, b)
+    return np.where(side * (out - edge) > 0, edge, out)
+
+
+class _Effective:
+    """A config view with None-valued defaults resolved (what the panels show)."""
+
+    def __init__(self, config, loop: SimLoop) -> None:
+        self._config, self._loop = config, loop
+
+    def __getattr__(self, name: str):
+        return self._loop._effective(self._config, name)
+
+
+def _to_csv(chunks: list[dict[str, np.ndarray]]) -> bytes:
+    """Recorded history chunks as CSV (angles in rad, SI units; matrices as one column each)."""
+    if not chunks:
+        return b"t\n"
+    keys = [k for k in chunks[0] if k != "R_tool"]
+    cols, names = [], []
+    for k in keys:
+        v = np.concatenate([c[k] for c in chunks])
+        if v.ndim == 1:
+            cols.append(v[:, None].astype(float))
+            names.append(k)
+        else:
+            flat = v.reshape(len(v), -1).astype(float)
+            cols.append(flat)
+            names += [f"{k}_{i + 1}" for i in range(flat.shape[1])]
+    data = np.concatenate(cols, axis=1)
+    buf = io.StringIO()
+    buf.write(",".join(names) + "\n")
+    np.savetxt(buf, data, delimiter=",", fmt="%.9g")
+    return buf.getvalue().encode()

@@ -1,0 +1,134 @@
+"""The real-browser test: Debian's chromium, headless (software WebGL), driven by Playwright.
+
+Load the page, check that the 3D canvas is not blank and the panels exist, drag the /hand gizmo
+with the mouse, and check that the simulated robot moved (server side and in the browser's
+scene). The screenshot is kept in out/web-browser.png; with NSO_SIM_SCREENSHOT=path it is also
+written there (``NSO_SIM_SCREENSHOT=static/screenshot.png`` refreshes the README's).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.web.server import start, stop
+
+pytest.importorskip("app.sim", reason="app.sim (the MuJoCo simulation) is not installed")
+playwright_sync = pytest.importorskip("playwright.sync_api",
+                                      reason="the playwright Python package is not installed")
+
+from browser_service import launch_browser  # noqa: E402  (tests/ is on sys.path via rootdir)
+
+OUT = Path(__file__).resolve().parent.parent / "out"
+
+# Project points given in a scene node's local frame (viser: +Z up) to page pixels, with the
+# page's three.js camera (three.js is Y-up; the node's matrixWorld includes viser's rotation).
+PROJECT = """([name, points]) => {
+  const m = window.__viserMutable;
+  const node = m && m.nodeRefFromName[name];
+  if (!node || !m.camera) return null;
+  node.updateWorldMatrix(true, false);
+  const rect = m.canvas.getBoundingClientRect();
+  const V = m.camera.position.constructor;
+  return points.map(([x, y, z]) => {
+    const v = new V(x, y, z).applyMatrix4(node.matrixWorld).project(m.camera);
+    return [rect.left + (v.x + 1) / 2 * rect.width, rect.top + (1 - v.y) / 2 * rect.height];
+  });
+}"""
+
+WORLD_POSITION = """(name) => {
+  const node = window.__viserMutable.nodeRefFromName[name];
+  node.updateWorldMatrix(true, false);
+  const e = node.matrixWorld.elements;
+  return [e[12], e[13], e[14]];
+}"""
+
+READY = """() => {
+  const m = window.__viserMutable;
+  return !!(m && m.camera && m.canvas && m.nodeRefFromName['/hand']
+            && m.nodeRefFromName['/robot/visual/link1/link2/link3/link4']);
+}"""
+
+
+def _image_stats(png: bytes) -> tuple[float, int]:
+    """(standard deviation of the pixels, number of distinct colours) of a PNG."""
+    from PIL import Image
+
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+    return float(img.std()), len(np.unique(img.reshape(-1, 3)[::7], axis=0))
+
+
+def test_the_page_in_chromium_drags_the_robot():
+    app = start(port=0, shared=False)
+    try:
+        with playwright_sync.sync_playwright() as p:
+            browser = launch_browser(p)
+            try:
+                page = browser.new_page(viewport={"width": 1280, "height": 760})
+                page.goto(f"http://127.0.0.1:{app.server.get_port()}/")
+                page.wait_for_function(READY, timeout=30_000)
+                deadline = time.monotonic() + 10
+                while not app.sessions and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                session = next(iter(app.sessions.values()))
+                page.wait_for_timeout(1500)  # meshes uploaded, a few frames drawn
+
+                # The canvas is drawn (not blank) and the panels exist.
+                std, colours = _image_stats(page.locator("canvas").first.screenshot())
+                assert std > 10.0 and colours > 50, (std, colours)
+                for text in ("Strategy", "Scenario", "ROM width [deg]", "Kmin [N·m/rad]",
+                             "Reset", "Live plots (last 10 s)", "Record"):
+                    assert page.get_by_text(text, exact=True).first.is_visible() or \
+                        page.get_by_text(text, exact=True).count() > 0, text
+
+                # Drag the hand gizmo with the mouse along its longest on-screen axis arrow.
+                s0 = session.sim_loop.sim.state
+                elbow0 = np.array(page.evaluate(WORLD_POSITION,
+                                                "/robot/visual/link1/link2/link3/link4"))
+                scale = session.scene.hand.scale if hasattr(session.scene.hand, "scale") \
+                    else 0.18
+                pts = np.array(page.evaluate(PROJECT, ["/hand", [[0, 0, 0], [scale, 0, 0],
+                                                                 [0, scale, 0], [0, 0, scale]]]))
+                axes = pts[1:] - pts[0]
+                k = int(np.argmax(np.linalg.norm(axes, axis=1)))
+                direction = axes[k] / np.linalg.norm(axes[k])
+                grab = pts[0] + 0.5 * axes[k]  # halfway along the arrow (its pick cylinder)
+                page.mouse.move(*grab)
+                page.mouse.down()
+                for i in range(1, 21):
+                    page.mouse.move(*(grab + direction * 4.0 * i))
+                    page.wait_for_timeout(50)
+                page.wait_for_timeout(400)
+                held = session.sim_loop.sim.state
+                _dismiss_notifications(page)
+                page.wait_for_timeout(300)
+                OUT.mkdir(exist_ok=True)
+                shot = page.screenshot(path=str(OUT / "web-browser.png"))  # hand still held
+                if os.environ.get("NSO_SIM_SCREENSHOT"):
+                    Path(os.environ["NSO_SIM_SCREENSHOT"]).write_bytes(shot)
+                page.mouse.up()
+                page.wait_for_timeout(1000)
+                assert held.hand_active  # the mouse held the hand
+                s1 = session.sim_loop.sim.state
+                moved = np.linalg.norm(s1.T_base_handle[:3, 3] - s0.T_base_handle[:3, 3])
+                assert moved > 0.02, moved  # the simulated robot followed the hand
+                assert np.abs(s1.q - s0.q).max() > 0.01
+                assert not s1.hand_active  # mouse up released the hand
+                elbow1 = np.array(page.evaluate(WORLD_POSITION,
+                                                "/robot/visual/link1/link2/link3/link4"))
+                assert np.linalg.norm(elbow1 - elbow0) > 1e-3  # and the browser drew it
+            finally:
+                browser.close()
+    finally:
+        stop(app)
+
+
+def _dismiss_notifications(page) -> None:
+    """Close the 'software WebGL' notice (it is informative only)."""
+    page.evaluate("() => document.querySelectorAll('.mantine-Notification-closeButton')"
+                  ".forEach((b) => b.click())")

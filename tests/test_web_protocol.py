@@ -1,0 +1,217 @@
+"""Protocol-level tests of the simulator page: websocket clients speaking viser's protocol drag
+the /hand gizmo (TransformControlsUpdateMessage); the MuJoCo robot follows in real time.
+Also: independent sessions per tab, --shared, and validated settings (the callbacks' state)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+
+import numpy as np
+import pytest
+
+from app.web import geometry as geo
+from app.web.server import start, stop
+from app.web.wsclient import ViserWsClient
+
+pytest.importorskip("app.sim", reason="app.sim (the MuJoCo simulation) is not installed")
+
+
+def wait_until(cond, timeout=5.0, step=0.02):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return cond()
+
+
+def _hand_pose(c: ViserWsClient) -> tuple[tuple, np.ndarray]:
+    """The /hand gizmo's latest pose as the client knows it."""
+    node = c.created["/hand"]
+    wxyz, pos = tuple(node.get("wxyz", (1.0, 0.0, 0.0, 0.0))), node.get("position")
+    for fr in c.frames:
+        for m in fr.messages:
+            if m.get("name") == "/hand":
+                if m.get("type") == "SetPositionMessage":
+                    pos = m["position"]
+                elif m.get("type") == "SetOrientationMessage":
+                    wxyz = tuple(m["wxyz"])
+    return wxyz, np.asarray(pos, dtype=float)
+
+
+async def _connect(port: int) -> ViserWsClient:
+    c = ViserWsClient(f"ws://127.0.0.1:{port}")
+    await c.connect()
+    end = time.monotonic() + 10.0
+    while "/hand" not in c.created and time.monotonic() < end:
+        await c.wait_frame(0.2)
+    await asyncio.sleep(0.3)  # a few published frames: the gizmo sits on the handle
+    return c
+
+
+async def _drag_hand(c: ViserWsClient, dy: float = 0.08, steps: int = 10) -> float:
+    wxyz, p0 = _hand_pose(c)
+    t0 = time.perf_counter()
+    poses = [(wxyz, tuple(p0 + [0.0, dy * i / steps, 0.0])) for i in range(1, steps + 1)]
+    await c.drag("/hand", poses, interval=0.05)
+    await asyncio.sleep(0.6)
+    return t0
+
+
+def _elbow_marker_positions(c: ViserWsClient, since: float) -> list[np.ndarray]:
+    return [np.asarray(m["position"]) for t, m in c.pose_updates(since, "/overlay/elbow")
+            if m["type"] == "SetPositionMessage"]
+
+
+def test_dragging_the_hand_moves_the_links_and_ns():
+    app = start(port=0, shared=False)
+    try:
+        async def run():
+            c = await _connect(app.server.get_port())
+            try:
+                assert c.owner_of("/hand") != ""  # a per-tab gizmo
+                session = next(iter(app.sessions.values()))
+                s0 = session.sim_loop.sim.state
+                t0 = await _drag_hand(c)
+                s1 = session.sim_loop.sim.state
+                return c, s0, s1, t0
+            finally:
+                await c.close()
+
+        c, s0, s1, t0 = asyncio.run(run())
+        links = {m["name"] for _, m in c.pose_updates(t0, "/robot/")}
+        assert any("link" in name for name in links), links  # the drawn links moved
+        moved = s1.T_base_handle[:3, 3] - s0.T_base_handle[:3, 3]
+        assert moved[1] > 0.03  # the robot followed the hand (+y), through the hand spring
+        assert abs(s1.ns - s0.ns) > 1e-4  # and the elbow angle changed
+        assert _elbow_marker_positions(c, t0)  # so did the drawn elbow indicator
+        assert not s1.hand_active  # drag end released the hand
+        assert wait_until(lambda: not app.sessions)  # closing the tab freed its session
+    finally:
+        stop(app)
+
+
+def test_each_tab_has_its_own_robot():
+    app = start(port=0, shared=False)
+    try:
+        async def run():
+            a = await _connect(app.server.get_port())
+            b = await _connect(app.server.get_port())
+            try:
+                assert len(app.sessions) == 2
+                t0 = await _drag_hand(a)
+                return a.pose_updates(t0, "/robot/"), b.pose_updates(t0, "/robot/")
+            finally:
+                await a.close()
+                await b.close()
+
+        moved_a, moved_b = asyncio.run(run())
+        assert moved_a and not moved_b
+        assert wait_until(lambda: not app.sessions)
+    finally:
+        stop(app)
+
+
+def test_shared_tabs_drive_and_watch_one_robot():
+    app = start(port=0, shared=True)
+    try:
+        async def run():
+            a = await _connect(app.server.get_port())
+            b = await _connect(app.server.get_port())
+            try:
+                assert a.owner_of("/hand") == ""  # a server-wide gizmo
+                t0 = await _drag_hand(a)
+                return a.pose_updates(t0, "/robot/"), b.pose_updates(t0, "/robot/")
+            finally:
+                await a.close()
+                await b.close()
+
+        moved_a, moved_b = asyncio.run(run())
+        assert moved_a and moved_b  # the instructor's tab sees the trainee's robot move
+        assert app.shared_session.alive  # tabs closing do not stop the shared robot
+    finally:
+        stop(app)
+
+
+@pytest.fixture
+def shared_app():
+    app = start(port=0, shared=True)
+    yield app
+    stop(app)
+
+
+def test_bad_settings_are_refused_with_a_message_and_the_previous_value_kept(shared_app):
+    session = shared_app.shared_session
+    sim, panels, inputs = session.sim_loop.sim, session.panels, session.inputs
+    k_max = sim.config.k_max
+    inputs.set_setting("k_min", k_max + 5.0)  # what the Kmin field's callback does
+    assert wait_until(lambda: panels.message.visible)
+    assert "k_min" in panels.message.content and "must be" in panels.message.content
+    assert sim.config.k_min == 10.0
+    assert wait_until(lambda: panels.numbers["k_min"].value == pytest.approx(10.0))
+    inputs.set_setting("dns_sg", math.radians(15.0))
+    assert wait_until(lambda: abs(sim.config.dns_sg - math.radians(15.0)) < 1e-12)
+    inputs.set_setting("strategy", "FOP")
+    assert wait_until(lambda: sim.state.strategy == "FOP")
+
+
+def test_rom_by_demonstration_and_reset(shared_app):
+    session = shared_app.shared_session
+    sim, inputs = session.sim_loop.sim, session.inputs
+    ns = sim.state.ns
+    inputs.command("capture", bound="lower")
+    assert wait_until(lambda: abs(sim.state.rom[0] - ns) < 0.02)
+    width = sim.state.rom[1] - sim.state.rom[0]
+    assert wait_until(lambda: abs(session.panels.rom_width.value - math.degrees(width)) < 0.05)
+    inputs.command("capture", bound="upper")  # the elbow is at the lower bound: refused
+    assert wait_until(lambda: "ROM by demonstration" in session.panels.message.content)
+    inputs.command("reset", scenario="A")
+    assert wait_until(lambda: sim.config.scenario == "A")
+    assert wait_until(lambda: not session.scene.microscope.root.visible)
+
+
+def test_recording_gives_a_csv(shared_app):
+    session = shared_app.shared_session
+    session.inputs.command("record")
+    time.sleep(0.4)
+    session.inputs.command("record")
+    assert wait_until(lambda: session.sim_loop.recorded is not None)
+    lines = session.sim_loop.recorded.decode().splitlines()
+    header = lines[0].split(",")
+    assert header[0] == "t" and "ns" in header and "stiffness" in header
+    rows = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    assert len(rows) >= 40 and np.all(np.diff(rows[:, 0]) > 0)  # ~200 Hz, in time order
+    assert np.allclose(np.diff(rows[:, 0]), 0.005, atol=1e-6)
+
+
+def test_explorer_mode_starts_from_the_simulated_pose(shared_app):
+    session = shared_app.shared_session
+    q = session.sim_loop.sim.state.q.copy()
+    session.inputs.set_mode("explorer")
+    assert wait_until(lambda: session.scene.tool.visible and not session.scene.hand.visible)
+    assert np.allclose(session.explorer.last.q, q, atol=1e-3)
+    assert geo.pose_distance(session.explorer.last.T_base_tool,
+                             session.sim_loop.sim.state.T_base_tool)[0] < 1e-3
+    t = session.sim_loop.sim.state.t
+    time.sleep(0.2)
+    assert session.sim_loop.sim.state.t == t  # the simulation waits meanwhile
+    session.inputs.set_mode("sim")
+    assert wait_until(lambda: session.sim_loop.sim.state.t > t)
+
+
+def test_the_elbow_push_gizmo_pushes_the_elbow(shared_app):
+    session = shared_app.shared_session
+    sim, inputs = session.sim_loop.sim, session.inputs
+    inputs.command("elbow_push", on=True)
+    assert wait_until(lambda: session.scene.elbow_push.visible)
+    elbow = sim.state.elbow.copy()
+    target = elbow + [0.0, 0.0, -0.1]
+    inputs.move_elbow("start", target)
+    inputs.move_elbow("update", target)
+    assert wait_until(lambda: sim.state.elbow_push_active
+                      and np.linalg.norm(sim.state.elbow_force) > 1.0)
+    assert wait_until(lambda: sim.state.elbow[2] < elbow[2] - 0.005)  # the elbow gave way
+    inputs.move_elbow("end", target)
+    assert wait_until(lambda: not sim.state.elbow_push_active)
