@@ -178,26 +178,35 @@ def _ns_kernel(points):
 
 
 @njit(cache=True)
-def _arm_coefficients(T, g2, g4, g6, coef):
-    """R03(ns) and R47(ns) for a flange pose T (4x4) as a table coef (18, 3): each row (a, b, c)
-    is one matrix entry a sin(ns) + b cos(ns) + c; rows 0-8 are R03 (row-major), rows 9-17
-    R47. Returns (status, q4)."""
+def pose_status(T):
+    """OK when the 4x4 T is finite and its rotation part is orthonormal with det +1 (to 1e-6,
+    for poses built by hand), else NOT_FINITE or NOT_A_ROTATION."""
     for i in range(4):
         for j in range(4):
             if not math.isfinite(T[i, j]):
-                return NOT_FINITE, 0.0
-    # Orthonormality of R (tolerance for poses built by hand in single precision).
+                return NOT_FINITE
     for i in range(3):
         for j in range(3):
             dot = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
             target = 1.0 if i == j else 0.0
             if abs(dot - target) > 1e-6:
-                return NOT_A_ROTATION, 0.0
+                return NOT_A_ROTATION
     det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
            - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
            + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
     if det < 0.0:
-        return NOT_A_ROTATION, 0.0
+        return NOT_A_ROTATION
+    return OK
+
+
+@njit(cache=True)
+def _arm_coefficients(T, g2, g4, g6, coef):
+    """R03(ns) and R47(ns) for a flange pose T (4x4) as a table coef (18, 3): each row (a, b, c)
+    is one matrix entry a sin(ns) + b cos(ns) + c; rows 0-8 are R03 (row-major), rows 9-17
+    R47. Returns (status, q4)."""
+    status = pose_status(T)
+    if status != OK:
+        return status, 0.0
     # 1. wrist, shoulder-wrist vector and reach
     xx = T[0, 3] - D_WF * T[0, 2]
     xy = T[1, 3] - D_WF * T[1, 2]

@@ -246,15 +246,15 @@ def _pose_target(T, what: str) -> np.ndarray:
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4):
         raise ValueError(f"{what} must be a 4x4 matrix, got shape {T.shape}")
-    if not np.isfinite(T).all():
+    status = kin.pose_status(T)
+    if status == kin.NOT_FINITE:
         raise ValueError(f"{what} is not finite (NaN or inf)")
-    R = T[:3, :3]
-    if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+    if status != kin.OK:
         raise ValueError(f"{what}: the rotation part is not orthonormal with det +1")
     out = np.empty(ctl.N_POSE_TARGET)
     out[0] = 1.0
     out[1:4] = T[:3, 3]
-    out[4:] = R.ravel()
+    out[4:] = T[:3, :3].ravel()
     return out
 
 
