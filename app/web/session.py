@@ -8,6 +8,7 @@ Explorer mode is purely kinematic; simulator mode lives in app.web.simloop.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 import traceback
@@ -56,6 +57,7 @@ class Session:
         self._mode = None
         self._explorer_version = -1
         self._stale_tool = None
+        self._last_error = -math.inf
         self.frames = 0
         """Frames published so far (for tests)."""
         self._stop = threading.Event()
@@ -98,8 +100,11 @@ class Session:
         while not self._stop.is_set():
             try:
                 self._frame()
-            except Exception:  # keep the tab alive; the error is printed once per frame
-                traceback.print_exc()
+            except Exception:  # keep the tab alive; print the error, at most once a second
+                now = time.monotonic()
+                if now - self._last_error > 1.0:
+                    self._last_error = now
+                    traceback.print_exc()
             next_t += period
             now = time.perf_counter()
             if next_t < now - period:  # fell behind: don't try to catch up frames
@@ -110,10 +115,10 @@ class Session:
         snap, settings, commands = self.inputs.take()
         if snap.mode != self._mode:
             self._enter_mode(snap)
+        if self.sim_loop is not None:  # paused in explorer mode: only applies settings/commands
+            self.sim_loop.frame(snap, settings, commands)
         if snap.mode == "explorer":
             self._explorer_frame(snap)
-        elif self.sim_loop is not None:
-            self.sim_loop.frame(snap, settings, commands)
         self.frames += 1
 
     def _enter_mode(self, snap: Snapshot) -> None:

@@ -79,6 +79,7 @@ class SimLoop:
         self.paused = paused
         self._wall = time.perf_counter()
         self._debt = 0.0
+        self._rtf_window.clear()  # a pause is not a slow simulation
 
     @property
     def real_time_factor(self) -> float:
