@@ -55,6 +55,8 @@ def bench_kinematics(json: bool = False, n: int = 5000, seed: int = 0) -> None:
     """
     from app.model import build_model
 
+    if n < 100:
+        raise ValueError(f"n must be >= 100 configurations, got {n}")
     rng = np.random.default_rng(seed)
     qs = rng.uniform(-kin.JOINT_LIMITS, kin.JOINT_LIMITS, size=(n, 7))
     qs = qs[np.abs(qs[:, 3]) > 0.05]
@@ -114,6 +116,8 @@ def bench_control(json: bool = False, seconds: float = 3.0, scenario: str = "B",
     from app import controller as ctl
     from app.sim import SimConfig, Simulation
 
+    if not seconds >= 0.1:
+        raise ValueError(f"seconds must be >= 0.1 s, got {seconds}")
     sim = Simulation(SimConfig(strategy=strategy, scenario=scenario))
     n = int(round(seconds / sim.model.opt.timestep))
     rng = np.random.default_rng(seed)

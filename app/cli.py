@@ -7,6 +7,7 @@ level and importing the command stays fast (MuJoCo, numba and viser load only wh
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 # name -> "module:function" for a leaf, or a dict of sub-commands.
@@ -56,7 +57,17 @@ def main(argv: list[str] | None = None) -> None:
             continue
         module_name, func_name = entry[0].split(":")
         func = getattr(importlib.import_module(module_name), func_name)
-        tyro.cli(func, args=args, prog=prefix)
+        try:
+            tyro.cli(func, args=args, prog=prefix)
+        except (ValueError, OSError) as exc:
+            # a bad value or an unusable resource: one clear line, no traceback
+            # (NSO_SIM_DEBUG=1 shows the traceback)
+            if os.environ.get("NSO_SIM_DEBUG"):
+                raise
+            print(f"{prefix}: error: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
+        except KeyboardInterrupt:
+            raise SystemExit(130) from None
         return
 
 
