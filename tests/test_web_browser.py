@@ -1,9 +1,10 @@
 """The real-browser test: Debian's chromium, headless (software WebGL), driven by Playwright.
 
-Load the page, check that the 3D canvas is not blank and the panels exist, drag the /hand gizmo
-with the mouse, and check that the simulated robot moved (server side and in the browser's
-scene). The screenshot is kept in out/web-browser.png; with NSO_SIM_SCREENSHOT=path it is also
-written there (``NSO_SIM_SCREENSHOT=static/screenshot.png`` refreshes the README's).
+Load the page, check that the 3D canvas is not blank and the panels exist (the Training folder
+too, with a temporary store), drag the /hand gizmo with the mouse, and check that the simulated
+robot moved (server side and in the browser's scene). The screenshot is kept in
+out/web-browser.png; with NSO_SIM_SCREENSHOT=path it is also written there
+(``NSO_SIM_SCREENSHOT=static/screenshot.png`` refreshes the README's).
 """
 
 from __future__ import annotations
@@ -63,8 +64,11 @@ def _image_stats(png: bytes) -> tuple[float, int]:
     return float(img.std()), len(np.unique(img.reshape(-1, 3)[::7], axis=0))
 
 
-def test_the_page_in_chromium_drags_the_robot():
-    app = start(port=0, shared=False)
+def test_the_page_in_chromium_drags_the_robot(tmp_path):
+    from app.training import open_store
+
+    store = open_store(tmp_path / "training.sqlite")
+    app = start(port=0, shared=False, store=store)
     try:
         with playwright_sync.sync_playwright() as p:
             browser = launch_browser(p)
@@ -82,7 +86,7 @@ def test_the_page_in_chromium_drags_the_robot():
                 std, colours = _image_stats(page.locator("canvas").first.screenshot())
                 assert std > 10.0 and colours > 50, (std, colours)
                 for text in ("Strategy", "Scenario", "ROM width [deg]", "Kmin [N·m/rad]",
-                             "Reset", "Live plots (last 10 s)", "Record"):
+                             "Reset", "Live plots (last 10 s)", "Record", "Training"):
                     assert page.get_by_text(text, exact=True).first.is_visible() or \
                         page.get_by_text(text, exact=True).count() > 0, text
 
@@ -126,6 +130,7 @@ def test_the_page_in_chromium_drags_the_robot():
                 browser.close()
     finally:
         stop(app)
+        store.close()
 
 
 def _dismiss_notifications(page) -> None:

@@ -23,8 +23,10 @@ import re
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
+from pathlib import Path
 
 import numpy as np
 
@@ -41,9 +43,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _start_server(port: int) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def _start_server(port: int, db: str) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port),
+                             "--db", db], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline:
         if proc.poll() is not None:
@@ -195,17 +197,18 @@ def bench_web(clients: int = 4, seconds: float = 5.0, json: bool = False) -> Non
     if clients < 1 or not seconds > 0:
         raise SystemExit("clients must be >= 1 and seconds > 0")
     port = _free_port()
-    proc = _start_server(port)
-    url = f"ws://127.0.0.1:{port}"
-    try:
-        runs = [asyncio.run(_measure(url, n, seconds, trials=20))
-                for n in sorted({1, clients})]
-    finally:
-        proc.terminate()
+    with tempfile.TemporaryDirectory(prefix="nso-sim-bench-") as tmp:  # not the trainees' db
+        proc = _start_server(port, str(Path(tmp) / "bench.sqlite"))
+        url = f"ws://127.0.0.1:{port}"
         try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+            runs = [asyncio.run(_measure(url, n, seconds, trials=20))
+                    for n in sorted({1, clients})]
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
     last = runs[-1]
     p95 = last["latency_ms"]["p95"]
     result = {

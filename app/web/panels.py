@@ -98,7 +98,8 @@ class Panels:
             self.gauge_f_text = gui.add_markdown("hand force")
             self.gauge_f = gui.add_progress_bar(0.0, color="green")
         self.strategy.on_update(lambda _: inputs.set_setting("strategy", self.strategy.value))
-        self.scenario.on_update(lambda _: inputs.command("reset", scenario=self.scenario.value))
+        self._scenario_shown = self.scenario.value
+        self.scenario.on_update(lambda _: self._scenario_picked())
         self.reset.on_click(lambda _: inputs.command("reset", scenario=self.scenario.value))
         self.elbow_push.on_update(lambda _: inputs.command("elbow_push",
                                                            on=self.elbow_push.value))
@@ -147,6 +148,17 @@ class Panels:
             self.record_text = gui.add_markdown("Not recording.")
         self.record.on_click(lambda _: inputs.command("record"))
         self.download.on_click(lambda e: inputs.command("download", client=e.client))
+
+    def _scenario_picked(self) -> None:
+        # only a change made in the browser resets the simulation, not show_scenario's echo
+        if self.scenario.value != self._scenario_shown:
+            self.inputs.command("reset", scenario=self.scenario.value)
+
+    def show_scenario(self, scenario: str) -> None:
+        """Show the simulation's scenario (without resetting it again)."""
+        self._scenario_shown = scenario
+        if self.scenario.value != scenario:
+            self.scenario.value = scenario
 
     def _bind(self, handle, s: Setting) -> None:
         handle.on_update(lambda _: self.inputs.set_setting(s.field, float(handle.value) / s.scale))

@@ -32,8 +32,10 @@ class FastUrdf(ViserUrdf):
     private ``_joint_map_values`` / ``_joint_frames`` (one frame per joint, same order).
     """
 
-    def __init__(self, target, urdf_path: Path, root_node_name: str = ROBOT_ROOT) -> None:
-        super().__init__(target, Path(urdf_path), root_node_name=root_node_name)
+    def __init__(self, target, urdf_path: Path, root_node_name: str = ROBOT_ROOT,
+                 mesh_color_override: tuple | None = None) -> None:
+        super().__init__(target, Path(urdf_path), root_node_name=root_node_name,
+                         mesh_color_override=mesh_color_override)
         self._names = self.get_actuated_joint_names()
         self._fast: list[tuple[object, int, np.ndarray, np.ndarray]] = []
         for joint, frame in zip(self._joint_map_values, self._joint_frames, strict=True):

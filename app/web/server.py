@@ -3,6 +3,10 @@
 Each browser tab gets its own session (scene, panels, simulation and loop thread); closing the
 tab frees it. With ``shared`` every tab shows and drives one server-wide session (an instructor
 watching a trainee). The page is served from the viser wheel: it works offline, no CDN.
+
+The training store (app.training, ``--db``) is opened once per server and shared by the
+sessions (it is thread-safe); the database is chosen on the command line only, never by a
+browser.
 """
 
 from __future__ import annotations
@@ -27,6 +31,10 @@ class App:
     simulator: bool = True
     fps: float = 45.0
     sim_factory: object = None
+    store: object = None
+    """The training store (app.training.Store) shared by the sessions; None: no Training panel."""
+    exercises: object = None
+    """The exercises offered (name -> Exercise); None: app.training.exercises.EXERCISES."""
     sessions: dict[int, Session] = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _gone: set[int] = field(default_factory=set)
@@ -40,7 +48,7 @@ class App:
 
     def _new_session(self, target) -> Session:
         return Session(target, simulator=self.simulator, fps=self.fps,
-                       sim_factory=self.sim_factory)
+                       sim_factory=self.sim_factory, store=self.store, exercises=self.exercises)
 
     def _connect(self, client: viser.ClientHandle) -> None:
         session = self._new_session(client)
@@ -73,14 +81,16 @@ class App:
 
 def start(host: str = "127.0.0.1", port: int = 8080, shared: bool = False,
           simulator: bool = True, fps: float = 45.0, verbose: bool = False,
-          sim_factory=None) -> App:
-    """Start a server and its sessions (returns at once; ``stop`` ends both)."""
+          sim_factory=None, store=None, exercises=None) -> App:
+    """Start a server and its sessions (returns at once; ``stop`` ends both). ``store``: an
+    open app.training.Store for the Training panel (the caller closes it after ``stop``)."""
     server = viser.ViserServer(host=host, port=port, label="nso-sim", verbose=verbose)
     server.gui.configure_theme(control_width="large", dark_mode=False, show_share_button=False)
     server.initial_camera.position = (1.3, 0.05, 0.95)
     server.initial_camera.look_at = (0.2, 0.2, 0.35)
     try:
-        return App(server, shared=shared, simulator=simulator, fps=fps, sim_factory=sim_factory)
+        return App(server, shared=shared, simulator=simulator, fps=fps, sim_factory=sim_factory,
+                   store=store, exercises=exercises)
     except BaseException:
         server.stop()
         raise
@@ -97,7 +107,21 @@ def stop(app: App) -> None:
     app.server.stop()
 
 
-def serve(host: str = "127.0.0.1", port: int = 8080, shared: bool = False) -> None:
+def open_training_store(db: str | None):
+    """The training store at ``db`` (None: the default SQLite file); SystemExit with the reason
+    when it cannot be opened."""
+    from app.training import StorageError, default_db_path, open_store
+
+    try:
+        return open_store(db)
+    except (StorageError, ValueError, OSError) as exc:
+        where = db if db is not None else str(default_db_path())
+        raise SystemExit(f"nso-sim serve: cannot open the training database {where!r}: {exc}"
+                         ) from None
+
+
+def serve(host: str = "127.0.0.1", port: int = 8080, shared: bool = False,
+          db: str | None = None) -> None:
     """Start the browser simulator and print its URL (Ctrl-C stops it).
 
     Args:
@@ -106,8 +130,18 @@ def serve(host: str = "127.0.0.1", port: int = 8080, shared: bool = False) -> No
         port: Port to bind (when busy, viser takes the next free one; the printed URL is right).
         shared: Make every browser tab share one robot (an instructor watching a trainee)
             instead of giving each tab its own simulation.
+        db: Training database: an SQLite file or a postgresql:// URL (default:
+            ~/.local/share/nso-sim/nso-sim.sqlite). Trainees, trials and ROM profiles live
+            there; it is opened once and shared by every tab.
     """
-    app = start(host=host, port=port, shared=shared, simulator=simulator_available())
+    simulator = simulator_available()
+    store = open_training_store(db) if simulator else None
+    try:
+        app = start(host=host, port=port, shared=shared, simulator=simulator, store=store)
+    except BaseException:
+        if store is not None:
+            store.close()
+        raise
     bound = app.server.get_port()
     if host in ("0.0.0.0", "::", ""):
         print("WARNING: listening on all interfaces: anyone on the network can use this "
@@ -119,6 +153,8 @@ def serve(host: str = "127.0.0.1", port: int = 8080, shared: bool = False) -> No
         print(f"nso-sim: open http://{shown}:{bound}/", flush=True)
     mode = "one shared robot for every tab" if shared else "one simulation per browser tab"
     print(f"nso-sim: {mode}; Ctrl-C to stop.", flush=True)
+    if store is not None:
+        print(f"nso-sim: training data in {store.url} ({store.backend})", flush=True)
     try:
         while True:
             time.sleep(3600.0)
@@ -126,3 +162,5 @@ def serve(host: str = "127.0.0.1", port: int = 8080, shared: bool = False) -> No
         pass
     finally:
         stop(app)
+        if store is not None:
+            store.close()

@@ -3,7 +3,8 @@
 The loop wakes ``fps`` times per second; each frame it takes the inputs (app.web.inputs), runs
 the explorer or advances the simulation to wall-clock time, and publishes the frame inside
 ``target.atomic()`` (then flushes, so the frame leaves without waiting for viser's window).
-Explorer mode is purely kinematic; simulator mode lives in app.web.simloop.
+Explorer mode is purely kinematic; simulator mode lives in app.web.simloop, and training
+(trials, history, replay, ROM profiles; with a store) in app.web.training.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ class Session:
     def __init__(self, target: viser.ViserServer | viser.ClientHandle, *,
                  simulator: bool = True, fps: float = 45.0,
                  urdf_path: Path = model.URDF_PATH, sim_factory=None,
-                 q_start: np.ndarray | None = None) -> None:
+                 q_start: np.ndarray | None = None, store=None, exercises=None) -> None:
         self.target = target
         self.fps = fps
         mode = "sim" if simulator else "explorer"
@@ -54,6 +55,13 @@ class Session:
             from app.web.simloop import SimLoop
 
             self.sim_loop = SimLoop(self, sim_factory)
+        self.training = None
+        if simulator and store is not None:
+            from app.web.training import Training
+
+            first = self.panels.sim_folders[0]  # the Training folder comes after "Simulation"
+            self.training = Training(self, store, exercises, order=first.order + 0.5)
+            self.panels.sim_folders.append(self.training.panel.folder)
         self._mode = None
         self._explorer_version = -1
         self._stale_tool = None
@@ -87,6 +95,8 @@ class Session:
             self._thread.join(timeout)
         if self.sim_loop is not None:
             self.sim_loop.close()
+        if self.training is not None:
+            self.training.close()
 
     @property
     def alive(self) -> bool:
@@ -115,8 +125,12 @@ class Session:
         snap, settings, commands = self.inputs.take()
         if snap.mode != self._mode:
             self._enter_mode(snap)
+        if self.training is not None:  # before the simulation's: a Start resets it
+            self.training.commands(commands)
         if self.sim_loop is not None:  # paused in explorer mode: only applies settings/commands
             self.sim_loop.frame(snap, settings, commands)
+        if self.training is not None:
+            self.training.frame()
         if snap.mode == "explorer":
             self._explorer_frame(snap)
         self.frames += 1
@@ -129,6 +143,8 @@ class Session:
                 self.explorer = Explorer(q)
         self._explorer_version = -1
         self._stale_tool = snap.tool.value  # a tool pose from an earlier explorer visit
+        if self.training is not None:
+            self.training.on_mode(snap.mode)
         with self.target.atomic():
             self.scene.set_mode(entering_explorer)
             self.panels.set_mode(snap.mode)

@@ -144,9 +144,7 @@ class SimLoop:
     def _command(self, cmd: Command) -> None:
         panels = self.session.panels
         if cmd.name == "reset":
-            self.sim.reset(scenario=cmd.args.get("scenario"))
-            self._hand_on = self._elbow_on = False
-            self._sync_scene_to_sim()
+            self.reset(cmd.args.get("scenario"))
         elif cmd.name == "capture":
             s = self.sim.state
             lo, hi = s.rom
@@ -165,6 +163,16 @@ class SimLoop:
             self._toggle_record()
         elif cmd.name == "download":
             self._download(cmd.args.get("client"))
+
+    def reset(self, scenario: str | None = None) -> None:
+        """Back to the scenario's start (``scenario`` switches it); the hand is released."""
+        self.sim.reset(scenario=scenario)
+        self._hand_on = self._elbow_on = False
+        self._sync_scene_to_sim()
+
+    def sync_panels(self) -> None:
+        """Show the simulation's settings in the panels (after a change made in code)."""
+        self.session.panels.sync_settings(_Effective(self.sim.config, self))
 
     def _setting(self, name: str, value) -> None:
         panels = self.session.panels
@@ -203,9 +211,8 @@ class SimLoop:
         session = self.session
         obstacle = self.sim.obstacle
         place_microscope(session.scene, obstacle)
-        session.panels.sync_settings(_Effective(self.sim.config, self))
-        if session.panels.scenario.value != self.sim.config.scenario:
-            session.panels.scenario.value = self.sim.config.scenario
+        self.sync_panels()
+        session.panels.show_scenario(self.sim.config.scenario)
         self._wall = time.perf_counter()
         self._debt = 0.0
 

@@ -1,0 +1,119 @@
+"""The training nodes of one view's 3D scene: the target path, skull targets and the ghost robot.
+
+Nodes (per tab, or server-wide with ``--shared``): ``/training/todo`` (the path still to do,
+grey-blue) and ``/training/done`` (the part done, green), ``/training/target_<i>`` (skull
+targets: grey to do, orange next, green held), ``/training/ring`` (the hold ring around the next
+target, growing with the dwell time), and ``/replay/robot`` (the replay's ghost: a second,
+semi-transparent LWR4+, created on the first replay). Lines are re-sent only when the part done
+moved by more than ``DRAW_STEP``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app import model
+from app.web.scene import FastUrdf
+from app.web.training_view import DrawnPath, ring_segments
+
+TODO = (110, 130, 170)
+DONE = (40, 190, 80)
+TARGET = (150, 150, 160)
+NEXT = (255, 150, 30)
+GHOST = (90, 150, 255, 0.45)  # RGBA, the ghost robot's meshes
+DRAW_STEP = 0.002  # [m] the part done is redrawn when it grew by more than this
+RING_STEP = 1.0 / 24  # the hold ring is redrawn in steps of this fraction
+_EMPTY = np.zeros((1, 2, 3), dtype=np.float32)
+
+
+def _set_lines(handle, segments: np.ndarray) -> None:
+    if len(segments) == 0:
+        handle.visible = False
+        return
+    handle.points = segments.astype(np.float32)
+    handle.visible = True
+
+
+class TrainingScene:
+    """Path, targets, hold ring and ghost robot on one scene (see the module docstring)."""
+
+    def __init__(self, target) -> None:
+        self.target = target
+        scene = target.scene
+        self.root = scene.add_frame("/training", show_axes=False)
+        self.todo = scene.add_line_segments("/training/todo", _EMPTY, TODO, thickness=3.0,
+                                            thickness_units="screen", visible=False)
+        self.done = scene.add_line_segments("/training/done", _EMPTY, DONE, thickness=5.0,
+                                            thickness_units="screen", visible=False)
+        self.ring = scene.add_line_segments("/training/ring", _EMPTY, DONE, thickness=4.0,
+                                            thickness_units="screen", visible=False)
+        self.targets: list = []
+        self.path: DrawnPath | None = None
+        self.ghost: FastUrdf | None = None
+        self._key = None
+        self._colours: tuple | None = None
+        self._ring_key = None
+
+    # --- the path and targets --------------------------------------------------------------------
+
+    def show_path(self, path: DrawnPath | None, radius: float = 0.005) -> None:
+        """Draw a new path (all to do) and its targets, or hide them (None)."""
+        self.path = path
+        self._key = self._colours = self._ring_key = None
+        for node in self.targets:
+            node.remove()
+        self.targets = []
+        self.ring.visible = False
+        if path is None:
+            self.todo.visible = self.done.visible = False
+            return
+        scene = self.target.scene
+        r = max(radius, 0.004)
+        for i, p in enumerate(path.targets):
+            self.targets.append(scene.add_icosphere(f"/training/target_{i}", radius=r,
+                                                    color=TARGET, opacity=0.6, position=p))
+        self.show_progress(0.0, 0)
+
+    def show_progress(self, s: float, targets_done: int, dwell: float = 0.0,
+                      axis: np.ndarray | None = None) -> None:
+        """The part done at arc length s [m]; targets held so far; the next target's hold
+        ring at fraction ``dwell`` in [0, 1], normal to ``axis`` (the tool axis)."""
+        path = self.path
+        if path is None:
+            return
+        key = int(round(s / DRAW_STEP))
+        if key != self._key:
+            self._key = key
+            done, todo = path.split(s)
+            _set_lines(self.done, done)
+            _set_lines(self.todo, todo)
+        colours = tuple(DONE if i < targets_done else NEXT if i == targets_done else TARGET
+                        for i in range(len(self.targets)))
+        if colours != self._colours:
+            self._colours = colours
+            for node, c in zip(self.targets, colours, strict=True):
+                node.color = c
+        nxt = targets_done if targets_done < len(self.targets) else None
+        ring_key = None if nxt is None or dwell <= 0 or axis is None else (
+            nxt, int(round(dwell / RING_STEP)))
+        if ring_key != self._ring_key:
+            self._ring_key = ring_key
+            if ring_key is None:
+                self.ring.visible = False
+            else:
+                _set_lines(self.ring, ring_segments(path.targets[nxt], axis, 0.012,
+                                                    ring_key[1] * RING_STEP))
+
+    # --- the ghost robot -------------------------------------------------------------------------
+
+    def show_ghost(self, q: np.ndarray | None) -> None:
+        """Draw the ghost robot at q [rad] (created on first use), or hide it (None)."""
+        if q is None:
+            if self.ghost is not None:
+                self.ghost.show_visual = False
+            return
+        if self.ghost is None:
+            self.ghost = FastUrdf(self.target, model.URDF_PATH, root_node_name="/replay/robot",
+                                  mesh_color_override=GHOST)
+        self.ghost.show_visual = True
+        self.ghost.update_cfg(np.asarray(q, dtype=float))

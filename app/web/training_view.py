@@ -1,0 +1,257 @@
+"""What the Training panel shows, as pure functions of stored records (no viser here).
+
+Markdown tables (score card, history), option labels, the trend of a score, the data of the
+score card's plots, ROM profiles <-> simulation settings, and the path split for drawing.
+Radians inside, degrees only in the returned text and plot data.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from app.training import RomProfile, RomSettings, Trial
+from app.training.exercises import Exercise, arc_length
+
+HISTORY_ROWS = 25  # the history table shows this many trials, newest first
+PLOT_POINTS = 500  # score-card plots are decimated to about this many points
+KEY_SCORES = (("time_s", "time [s]"), ("tracking_rms_mm", "RMS [mm]"),
+              ("ns_range_deg", "ns range [°]"))
+"""The scores shown in the history table (name, column title)."""
+GAINS = ("k_min", "k_max", "alpha", "d", "dns_sg", "damping", "k_fop")
+"""The ``SimConfig`` gains a ROM profile stores and loads (others in a profile are ignored)."""
+NO_PROFILE = "— none: strategy + scenario below —"
+NO_TRAINEE = "— add a trainee —"
+NO_TRIAL = "— no stored trial —"
+ALL_EXERCISES = "all exercises"
+_MD_SPECIAL = "\\`*_{}[]<>()#+-.!|~"
+
+
+def md_escape(text: str) -> str:
+    """``text`` with markdown's special characters backslash-escaped (names typed by people)."""
+    return "".join("\\" + c if c in _MD_SPECIAL else c for c in str(text))
+
+
+def fmt(value: float, digits: int = 3) -> str:
+    """A score for a table: ``digits`` significant digits; 'n/a' for NaN."""
+    if value is None or not math.isfinite(value):
+        return "n/a" if value is None or math.isnan(value) else ("∞" if value > 0 else "-∞")
+    return f"{value:.{digits}g}"
+
+
+def tick(ok: bool) -> str:
+    return "✓" if ok else "✗"
+
+
+# --- score card ----------------------------------------------------------------------------------
+
+def score_card_markdown(rows: Sequence[tuple[str, float, str, str, bool]], overall: bool,
+                        completed: bool, saved: str) -> str:
+    """The score card (``ScoreCard.as_rows()``) as a markdown table, the verdict and ``saved``
+    (a line saying whether the trial is stored)."""
+    verdict = "**PASS** ✓" if overall else "**FAIL** ✗"
+    if not completed:
+        verdict += " (time is up: an unfinished trial never passes)"
+    lines = [f"### Score card: {verdict}", "",
+             "| score | value | unit | threshold | pass |", "|---|---:|---|---|:---:|"]
+    for name, value, unit, threshold, ok in rows:
+        lines.append(f"| {name} | {fmt(value)} | {unit or '–'} | {threshold} | {tick(ok)} |")
+    lines += ["", saved]
+    return "\n".join(lines)
+
+
+def card_plots(series: Mapping[str, np.ndarray]) -> tuple[tuple, tuple]:
+    """Data of the score card's two plots from a stored trial series:
+    (t [s], distance of the tip to the path [mm]) and
+    (t [s], ns, ROM lo, ROM hi, ROM' lo, ROM' hi [deg]); t from the trial's start, decimated."""
+    from app.experiment.indices import distance_to_polyline
+
+    t = np.asarray(series["t"], dtype=float)
+    idx = np.unique(np.linspace(0, len(t) - 1, min(len(t), PLOT_POINTS)).astype(int))
+    tt = t[idx] - t[0]
+    path = np.asarray(series["path"], dtype=float)
+    d = 1e3 * distance_to_polyline(np.asarray(series["p_tool"], float)[idx], path)
+    deg = [np.degrees(np.asarray(series[k], dtype=float)[idx])
+           for k in ("ns", "rom_lo", "rom_hi", "romp_lo", "romp_hi")]
+    deg = [np.where(np.isfinite(x), x, deg[0]) for x in deg]  # uPlot wants finite data
+    return (tt, d), (tt, *deg)
+
+
+# --- history -------------------------------------------------------------------------------------
+
+def local_time(trial: Trial) -> str:
+    """The trial's start in the server's local time, to the minute."""
+    return trial.data.started_at.astimezone().strftime("%Y-%m-%d %H:%M")
+
+
+def exercise_title(name: str, exercises: Mapping[str, Exercise]) -> str:
+    ex = exercises.get(name)
+    return ex.title if ex is not None else name
+
+
+def history_markdown(trials: Sequence[Trial], exercises: Mapping[str, Exercise],
+                     trainee: str | None) -> str:
+    """The trainee's trials as a markdown table, newest first (at most HISTORY_ROWS)."""
+    if trainee is None:
+        return "No trainee yet: add one in the Trial tab."
+    if not trials:
+        return f"No stored trial for **{md_escape(trainee)}** yet."
+    passed = sum(t.data.passed for t in trials)
+    head = [f"**{md_escape(trainee)}**: {len(trials)} trial{'s' * (len(trials) != 1)}, "
+            f"{passed} passed", "",
+            "| date | exercise | set-up | # | " + " | ".join(c for _, c in KEY_SCORES)
+            + " | pass |",
+            "|---|---|---|---:|" + "---:|" * len(KEY_SCORES) + ":---:|"]
+    rows = []
+    for t in list(reversed(trials))[:HISTORY_ROWS]:
+        d = t.data
+        scores = " | ".join(fmt(d.scores.get(k, math.nan)) for k, _ in KEY_SCORES)
+        rows.append(f"| {local_time(t)} | {md_escape(exercise_title(d.exercise, exercises))} | "
+                    f"{md_escape(d.scenario)}/{md_escape(d.strategy)} | {t.number} | "
+                    f"{scores} | {tick(d.passed)} |")
+    if len(trials) > HISTORY_ROWS:
+        rows.append(f"\n(the last {HISTORY_ROWS} of {len(trials)}: Download CSV for all)")
+    return "\n".join(head + rows)
+
+
+def trend(trials: Sequence[Trial], score: str, exercise: str | None = None
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(trial index 1..n, score value, passed 0/1) over the trainee's trials in the order they
+    ran, of one exercise (None: all); trials without a finite value of ``score`` are skipped."""
+    chosen = [t for t in trials if exercise is None or t.data.exercise == exercise]
+    values = [(t.data.scores.get(score, math.nan), t.data.passed) for t in chosen]
+    kept = [(i + 1, v, p) for i, (v, p) in enumerate(values) if math.isfinite(v)]
+    if not kept:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    x, y, p = (np.array(c, dtype=float) for c in zip(*kept, strict=True))
+    return x, y, p
+
+
+def trial_label(trial: Trial, exercises: Mapping[str, Exercise]) -> str:
+    """A unique dropdown label for a stored trial."""
+    d = trial.data
+    return (f"#{trial.id} · {local_time(trial)} · {exercise_title(d.exercise, exercises)} · "
+            f"{d.scenario}/{d.strategy} · {tick(d.passed)}")
+
+
+# --- ROM profiles --------------------------------------------------------------------------------
+
+def profile_markdown(profile: RomProfile) -> str:
+    s = profile.settings
+    gains = ", ".join(f"{k} {_gain_text(k, v)}" for k, v in s.gains.items()) or "defaults"
+    lines = [f"**{md_escape(profile.name)}**" + (" (built in)" if profile.builtin else ""),
+             f"procedure: {md_escape(profile.procedure) or '–'}",
+             f"scenario {md_escape(s.scenario)} · strategy {md_escape(s.strategy.upper())} · "
+             f"ROM ns0 {math.degrees(s.rom_lower_rad):+.1f}° … "
+             f"{math.degrees(s.rom_upper_rad):+.1f}° (width "
+             f"{math.degrees(s.rom_width_rad):.1f}°)",
+             f"gains: {md_escape(gains)}"]
+    return "  \n".join(lines)
+
+
+def _gain_text(name: str, value: float) -> str:
+    return f"{math.degrees(value):.3g}°" if name in ("d", "dns_sg") else f"{value:.4g}"
+
+
+def profile_changes(settings: RomSettings, ns0: float, fields: Sequence[str]
+                    ) -> tuple[dict, list[str]]:
+    """(``Simulation.configure`` keywords, ignored gain names) that apply a profile once the
+    simulation is at its scenario's start (ns0 [rad] of that scenario). The profile's strategy
+    is stored lowercase ("nso"); the simulation wants it uppercase. ``fields``: SimConfig's."""
+    changes: dict = {"strategy": settings.strategy.upper(),
+                     "rom_bounds": (ns0 + settings.rom_lower_rad, ns0 + settings.rom_upper_rad)}
+    ignored = []
+    for name, value in settings.gains.items():
+        if name in fields and name not in ("strategy", "scenario", "rom_width", "rom_center"):
+            changes[name] = float(value)
+        else:
+            ignored.append(name)
+    return changes, ignored
+
+
+def settings_from_config(config, ns0: float, default_width: float) -> RomSettings:
+    """The ROM profile settings of a running simulation: its scenario, strategy (lowercase),
+    ROM relative to ns0 [rad] and GAINS. ValueError (from RomSettings) when the ROM does not
+    contain ns0."""
+    width = config.rom_width if config.rom_width is not None else default_width
+    centre = config.rom_center if config.rom_center is not None else ns0
+    lo, hi = centre - 0.5 * width - ns0, centre + 0.5 * width - ns0
+    lo, hi = (0.0 if abs(b) < 1e-9 else b for b in (lo, hi))  # rounding of c ± width / 2
+    gains = {k: float(getattr(config, k)) for k in GAINS if getattr(config, k, None) is not None}
+    if not lo <= 0.0 <= hi:
+        raise ValueError(f"a ROM profile's ROM must contain ns0: this one is ns0 "
+                         f"{math.degrees(lo):+.1f}° … {math.degrees(hi):+.1f}°")
+    return RomSettings(scenario=config.scenario, strategy=config.strategy.lower(),
+                       rom_lower_rad=lo, rom_upper_rad=hi, gains=gains)
+
+
+def config_fields(config) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(config))
+
+
+# --- drawing the path ----------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class DrawnPath:
+    """A reference path decimated for drawing, with its arc lengths."""
+
+    points: np.ndarray
+    """(M, 3) [m], base frame; the ends kept."""
+    s: np.ndarray
+    """Arc length of each point along the full-resolution path (M,) [m]."""
+    targets: np.ndarray
+    """(K, 3) [m] target positions (K = 0 for a "path" exercise)."""
+    target_s: np.ndarray
+    """Arc length of each target (K,) [m]."""
+
+    @staticmethod
+    def of(points: np.ndarray, targets: np.ndarray | None = None, spacing: float = 0.002,
+           target_s: np.ndarray | None = None) -> DrawnPath:
+        """Keep a vertex about every ``spacing`` [m] of arc (and the targets' vertices)."""
+        p = np.asarray(points, dtype=float)
+        s = arc_length(p)
+        marks = np.arange(0.0, s[-1], spacing)
+        keep = np.unique(np.concatenate([np.searchsorted(s, marks), [len(p) - 1]]))
+        tg = np.zeros((0, 3)) if targets is None else np.asarray(targets, dtype=float)
+        if target_s is None:  # the arc length of the path vertex nearest to each target
+            target_s = np.array([s[int(np.argmin(np.linalg.norm(p - x, axis=1)))] for x in tg])
+        return DrawnPath(p[keep], s[keep], tg, np.asarray(target_s, dtype=float))
+
+    def split(self, s_done: float) -> tuple[np.ndarray, np.ndarray]:
+        """(done, to do) as line segments (n, 2, 3) at arc length ``s_done`` [m]."""
+        i = int(np.searchsorted(self.s, s_done, side="right"))
+        here = np.array([np.interp(s_done, self.s, self.points[:, k]) for k in range(3)])
+        done = np.concatenate([self.points[:i], here[None]])
+        todo = np.concatenate([here[None], self.points[i:]])
+        return _segments(done), _segments(todo)
+
+    def targets_done(self, s_done: float, eps: float = 1e-4) -> int:
+        """How many targets lie at or before ``s_done`` (for a replay)."""
+        return int(np.count_nonzero(self.target_s <= s_done + eps))
+
+
+def _segments(polyline: np.ndarray) -> np.ndarray:
+    if len(polyline) < 2:
+        return np.zeros((0, 2, 3), dtype=np.float32)
+    return np.stack([polyline[:-1], polyline[1:]], axis=1).astype(np.float32)
+
+
+def ring_segments(centre: np.ndarray, normal: np.ndarray, radius: float, fraction: float,
+                  n: int = 48) -> np.ndarray:
+    """Segments (m, 2, 3) of the part ``fraction`` in [0, 1] of a circle about ``centre`` in
+    the plane normal to ``normal`` (the hold ring of a target)."""
+    fraction = min(max(fraction, 0.0), 1.0)
+    m = int(math.ceil(n * fraction))
+    if m == 0:
+        return np.zeros((0, 2, 3), dtype=np.float32)
+    z = np.asarray(normal, dtype=float)
+    z = z / np.linalg.norm(z)
+    a = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(z, a)
+    ang = np.linspace(0.0, 2 * math.pi * fraction, m + 1)
+    pts = centre + radius * (np.cos(ang)[:, None] * a + np.sin(ang)[:, None] * b)
+    return _segments(pts)

@@ -1,0 +1,380 @@
+"""The Training panel (issue 6, browser side).
+
+The pure parts (app.web.training_view: tables, trend, profiles <-> settings, the drawn path) as
+properties; then end to end at the protocol level: a websocket client speaking viser's protocol
+adds a trainee, starts a (scaled-down) exercise, drags the /hand gizmo along the path with
+TransformControlsUpdateMessage, gets the score card; the trial is in a temporary SQLite store
+with its series; a closed tab mid-trial stores nothing; a new tab shows the history, replays
+the trial with a moving ghost robot, downloads the CSV and deletes the trainee.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import io
+import math
+import time
+from datetime import UTC, datetime, timedelta
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from app.training import RomSettings, Trial, TrialData, open_store
+from app.training.exercises import EXERCISES, arc_length, get_exercise, scaled
+from app.web import training_view as tv
+
+# --- pure: training_view -------------------------------------------------------------------------
+
+
+def _trial(i: int, exercise="parabola", passed=True, rms=2.0, trainee="a|b*") -> Trial:
+    t0 = datetime(2025, 6, 1, 12, tzinfo=UTC) + timedelta(minutes=i)
+    data = TrialData(exercise=exercise, scenario="A", strategy="NSO", started_at=t0,
+                     ended_at=t0 + timedelta(seconds=5), passed=passed,
+                     scores={"time_s": 5.0, "tracking_rms_mm": rms, "ns_range_deg": 3.0,
+                             "constraint_proximity_deg": 40.0})
+    return Trial(id=100 + i, session_id=1, trainee_id=1, trainee=trainee, number=i + 1,
+                 data=data, app_version="0")
+
+
+def test_history_table_is_escaped_newest_first_and_capped():
+    trials = [_trial(i, passed=i % 2 == 0) for i in range(tv.HISTORY_ROWS + 3)]
+    md = tv.history_markdown(trials, EXERCISES, "a|b*")
+    assert md.startswith("**a\\|b\\***: 28 trials, 14 passed")  # the name cannot break the table
+    rows = [line for line in md.splitlines() if line.startswith("| 2025")]
+    assert len(rows) == tv.HISTORY_ROWS
+    assert rows[0].endswith("| A/NSO | 28 | 5 | 2 | 3 | ✗ |")  # newest first, key scores
+    assert "Parabola" in rows[0] and "Download CSV" in md
+    assert "No stored trial" in tv.history_markdown([], EXERCISES, "x")
+    assert "add one" in tv.history_markdown([], EXERCISES, None)
+
+
+def test_trend_follows_trial_order_filters_exercise_and_skips_missing_scores():
+    trials = [_trial(0, rms=3.0), _trial(1, "skull_targets", rms=9.0), _trial(2, rms=2.0),
+              _trial(3, rms=math.nan, passed=False)]
+    x, y, p = tv.trend(trials, "tracking_rms_mm", "parabola")
+    assert x.tolist() == [1.0, 2.0] and y.tolist() == [3.0, 2.0] and p.tolist() == [1.0, 1.0]
+    x, _, _ = tv.trend(trials, "tracking_rms_mm")
+    assert x.tolist() == [1.0, 2.0, 3.0]
+    assert len(tv.trend(trials, "economy")[0]) == 0
+    labels = {tv.trial_label(t, EXERCISES) for t in trials}
+    assert len(labels) == len(trials)  # dropdown options are unique
+
+
+def test_score_card_table_has_every_row_and_the_verdict():
+    rows = [("time_s", 3.25, "s", "<= 10 s", True), ("economy", math.nan, "", "<= 1.5", False)]
+    md = tv.score_card_markdown(rows, overall=False, completed=False, saved="Saving…")
+    assert "**FAIL** ✗" in md and "time is up" in md and md.endswith("Saving…")
+    assert "| time_s | 3.25 | s | <= 10 s | ✓ |" in md
+    assert "| economy | n/a | – | <= 1.5 | ✗ |" in md
+    assert "**PASS** ✓" in tv.score_card_markdown(rows[:1], True, True, "")
+
+
+class _Config:  # the SimConfig fields a profile uses
+    def __init__(self, **kw):
+        self.__dict__.update(scenario="B", strategy="FOP", rom_width=None, rom_center=None,
+                             k_min=10.0, k_max=30.0, alpha=40.0, d=None, dns_sg=0.17,
+                             damping=10.0, k_fop=30.0)
+        self.__dict__.update(kw)
+
+
+@settings(max_examples=60, deadline=None)
+@given(ns0=st.floats(-3.0, 3.0), lo=st.floats(-1.5, 0.0), hi=st.floats(0.01, 1.5))
+def test_profile_from_settings_and_back_gives_the_same_rom(ns0, lo, hi):
+    config = _Config(rom_width=hi - lo, rom_center=ns0 + 0.5 * (lo + hi))
+    saved = tv.settings_from_config(config, ns0, default_width=0.35)
+    assert saved.strategy == "fop" and saved.scenario == "B"
+    assert saved.rom_lower_rad == pytest.approx(lo, abs=1e-9)
+    assert saved.rom_upper_rad == pytest.approx(hi, abs=1e-9)
+    changes, ignored = tv.profile_changes(saved, ns0, tuple(config.__dict__))
+    assert changes["strategy"] == "FOP" and not ignored and "d" not in changes
+    assert changes["rom_bounds"] == pytest.approx((ns0 + lo, ns0 + hi), abs=1e-9)
+    assert changes["dns_sg"] == 0.17
+
+
+def test_profiles_refuse_a_rom_without_ns0_and_ignore_unknown_gains():
+    with pytest.raises(ValueError, match="contain ns0"):
+        tv.settings_from_config(_Config(rom_center=1.0, rom_width=0.2), 0.0, 0.35)
+    default = tv.settings_from_config(_Config(), 0.5, default_width=0.4)  # scenario's ROM
+    assert (default.rom_lower_rad, default.rom_upper_rad) == pytest.approx((-0.2, 0.2))
+    s = RomSettings("A", "nso", -0.5, 0.5, {"k_min": 5.0, "bogus": 1.0})
+    changes, ignored = tv.profile_changes(s, 0.0, tuple(_Config().__dict__))
+    assert changes["strategy"] == "NSO" and changes["k_min"] == 5.0 and ignored == ["bogus"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), frac=st.floats(0.0, 1.0))
+def test_drawn_path_split_covers_the_path_once(seed, frac):
+    rng = np.random.default_rng(seed)
+    pts = np.cumsum(rng.normal(0.0, 0.0005, (400, 3)), axis=0)
+    drawn = tv.DrawnPath.of(pts, pts[[100, 399]])
+    length = arc_length(pts)[-1]
+    s = frac * length
+    done, todo = drawn.split(s)
+    seg_len = lambda seg: float(np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1).sum())  # noqa: E731
+    assert seg_len(done) + seg_len(todo) == pytest.approx(arc_length(drawn.points)[-1],
+                                                          rel=1e-4, abs=1e-6)
+    if len(done) and len(todo):
+        assert np.allclose(done[-1, 1], todo[0, 0])  # they meet at the progress point
+    assert np.allclose(drawn.points[[0, -1]], pts[[0, -1]])
+    assert drawn.targets_done(s) == int(drawn.target_s[0] <= s + 1e-4) + int(
+        drawn.target_s[1] <= s + 1e-4)
+
+
+def test_hold_ring_grows_with_the_dwell_and_lies_around_the_target():
+    c, n = np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.0, 1.0])
+    assert len(tv.ring_segments(c, n, 0.01, 0.0)) == 0
+    half, full = tv.ring_segments(c, n, 0.01, 0.5), tv.ring_segments(c, n, 0.01, 1.0)
+    assert len(half) < len(full)
+    r = np.linalg.norm(full.reshape(-1, 3) - c, axis=1)
+    assert np.allclose(r, 0.01, atol=1e-6) and np.allclose(full[..., 2], 0.3, atol=1e-6)
+    assert np.allclose(full[0, 0], full[-1, 1], atol=1e-6)  # closed when held
+
+
+def test_md_escape_and_numbers():
+    assert tv.md_escape("<b>|x_") == "\\<b\\>\\|x\\_"
+    assert tv.fmt(math.nan) == "n/a" and tv.fmt(math.inf) == "∞" and tv.fmt(1234.5) == "1.23e+03"
+
+
+# --- end to end over the websocket ---------------------------------------------------------------
+
+pytest.importorskip("app.sim", reason="app.sim (the MuJoCo simulation) is not installed")
+
+from app import kinematics as kin  # noqa: E402
+from app.web import geometry as geo  # noqa: E402
+from app.web.server import start, stop  # noqa: E402
+from app.web.wsclient import ViserWsClient  # noqa: E402
+
+T_TOOL_HANDLE = np.linalg.inv(kin.T_FLANGE_TOOL) @ kin.T_FLANGE_HANDLE
+QUICK = scaled(get_exercise("parabola"), 0.5)  # 6.7 cm: a trial of about 2 s
+
+
+def wait_until(cond, timeout=10.0, step=0.02):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return cond()
+
+
+async def async_wait(cond, timeout=10.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        await asyncio.sleep(0.05)
+    return cond()
+
+
+async def _connect(app) -> tuple[ViserWsClient, object]:
+    before = set(app.sessions)
+    c = ViserWsClient(f"ws://127.0.0.1:{app.server.get_port()}")
+    await c.connect()
+    assert await async_wait(lambda: set(app.sessions) - before and "Start" in c.gui
+                            and "/hand" in c.created)
+    session = app.sessions[next(iter(set(app.sessions) - before))]
+    await asyncio.sleep(0.3)
+    return c, session
+
+
+async def _gui(c: ViserWsClient, label: str, value) -> None:
+    """What the browser sends when a control is used: a click (True) or a new value."""
+    await c.send({"type": "GuiUpdateMessage", "uuid": c.gui[label]["uuid"],
+                  "updates": {"value": value}})
+
+
+def _texts(c: ViserWsClient) -> list[str]:
+    """Every markdown content the client received (created or updated)."""
+    out = []
+    for fr in c.frames:
+        for m in fr.messages:
+            fields = {**m.get("props", {}), **m.get("updates", {})}
+            content = fields.get("_markdown")  # a markdown's content on the wire
+            if isinstance(content, str):
+                out.append(content)
+    return out
+
+
+def _messages(c: ViserWsClient, kind: str) -> list[dict]:
+    return [m for fr in c.frames for m in fr.messages if m.get("type") == kind]
+
+
+def _hand_poses(session) -> list[tuple[tuple, tuple]]:
+    """/hand gizmo poses that move the tip along the placed path at ~6 cm/s, then hold."""
+    placed = session.training.rec.path
+    T = session.sim_loop.sim.state.T_base_tool.copy()
+    s = np.append(np.arange(0.0, placed.length_m, 0.003), [placed.length_m] * 16)
+    poses = []
+    for si in s:
+        T[:3, 3] = placed.point_at(si)
+        H = T @ T_TOOL_HANDLE
+        poses.append((tuple(geo.wxyz_from_matrix(H[:3, :3])), tuple(H[:3, 3])))
+    return poses
+
+
+@pytest.fixture
+def store(tmp_path):
+    with open_store(tmp_path / "training.sqlite") as s:
+        yield s
+
+
+def test_a_trial_from_the_browser_is_scored_stored_replayed_and_exported(store):
+    app = start(port=0, store=store, exercises={QUICK.name: QUICK})
+    try:
+        async def first_tab():
+            c, session = await _connect(app)
+            try:
+                await _gui(c, "New trainee", "alice")
+                await _gui(c, "Add trainee", True)
+                assert await async_wait(lambda: [t.name for t in store.list_trainees()]
+                                        == ["alice"])
+                await _gui(c, "Trial scenario", "A")
+                await _gui(c, "Start", True)
+                assert await async_wait(lambda: session.training.rec.state == "running")
+                assert "/training/todo" in c.created  # the target path, drawn for this tab
+                await c.drag("/hand", _hand_poses(session), interval=0.05)
+                assert await async_wait(lambda: any("Score card" in t and "Stored: trial 1"
+                                                    in t for t in _texts(c)), 15.0)
+                return session.training.rec.status(), session.training.panel
+            finally:
+                await c.close()
+
+        status, panel = asyncio.run(first_tab())
+        t, d = panel.plot_distance.data  # the score card's plots, from the stored series
+        assert len(t) > 50 and np.all(np.diff(t) > 0) and 0.0 < d.max() < 15.0
+        assert len(panel.plot_ns.data) == 6 and panel.plot_ns.visible
+        assert status.state == "finished" and status.result.completed
+        (trial,) = store.list_trials("alice")
+        assert trial.data.exercise == QUICK.name and trial.data.scenario == "A"
+        assert trial.data.strategy == "NSO" and trial.data.settings["ui"] == "web"
+        series = store.load_series(trial.id)
+        assert len(series["t"]) > 100 and series["q"].shape[1] == 7
+        assert wait_until(lambda: not app.sessions)
+
+        async def closed_mid_trial():
+            c, session = await _connect(app)
+            await _gui(c, "Start", True)  # alice is chosen: the trainee of the last trial
+            assert await async_wait(lambda: session.training.rec.state == "running")
+            await c.close()
+
+        asyncio.run(closed_mid_trial())
+        assert wait_until(lambda: not app.sessions)
+        assert [t.id for t in store.list_trials()] == [trial.id]  # nothing stored for it
+        assert wait_until(lambda: all(s.ended_at for s in store.list_sessions("alice")))
+
+        async def reopened():
+            c, session = await _connect(app)
+            try:
+                history = [t for t in _texts(c) if "| date |" in t]
+                assert history and "Parabola" in history[-1] and "alice" in history[-1]
+                t0 = time.perf_counter()
+                await _gui(c, "Replay", True)
+                await asyncio.sleep(1.5)
+                ghost = [m for _, m in c.pose_updates(t0, "/replay/robot/")
+                         if m["type"] == "SetOrientationMessage"]
+                await _gui(c, "Stop replay", True)
+                await _gui(c, "Download CSV (trainee)", True)
+                assert await async_wait(lambda: _messages(c, "FileTransferPart"))
+                download = (_messages(c, "FileTransferStartDownload")[0],
+                            b"".join(m["content"] for m in _messages(c, "FileTransferPart")))
+                await _gui(c, "Delete trainee…", True)
+                assert await async_wait(lambda: "Delete trainee and trials" in c.gui)
+                await _gui(c, "Delete trainee and trials", True)
+                assert await async_wait(lambda: not store.list_trainees())
+                return ghost, download, session
+            finally:
+                await c.close()
+
+        ghost, (start_msg, body), session = asyncio.run(reopened())
+        wxyz = {tuple(np.round(m["wxyz"], 4)) for m in ghost}
+        assert len(ghost) >= 10 and len(wxyz) >= 5  # the ghost's joints moved over time
+        assert session.training.replay is None  # stopped
+        assert start_msg["filename"].startswith("nso-sim-trials-alice-")
+        rows = list(csv.DictReader(io.StringIO(body.decode())))
+        assert [(r["trainee"], r["trial_id"], r["passed"]) for r in rows] == [
+            ("alice", str(trial.id), "true" if trial.data.passed else "false")]
+    finally:
+        stop(app)
+
+    assert store.list_trials() == []  # the trainee was deleted with their trials
+
+
+
+def test_serve_exits_with_the_reason_when_the_database_cannot_be_opened(tmp_path):
+    from app.web.server import open_training_store
+
+    for bad in ("mysql://host/db", str(tmp_path)):  # an unknown scheme; a directory
+        with pytest.raises(SystemExit, match="cannot open the training database"):
+            open_training_store(bad)
+
+
+def test_rom_profiles_from_the_panel(store):
+    """Load a built-in profile, save the current settings as a new one, rename it, and see
+    that built-ins are protected (the store's message on the page), then delete it."""
+    app = start(port=0, shared=True, store=store, exercises={QUICK.name: QUICK})
+    try:
+        session = app.shared_session
+        training, panel, sim = session.training, session.training.panel, session.sim_loop.sim
+
+        def act(action, **args):
+            session.inputs.command("training", action=action, **args)
+
+        panel.profile_pick.value = "Scenario B (paper)"
+        act("profile_load")
+        assert wait_until(lambda: "profile Scenario B (paper) loaded"
+                          in session.panels.message.content)
+        s = sim.state
+        assert sim.config.strategy == "NSO"
+        assert sim.config.rom_width == pytest.approx(math.radians(20.0))
+        assert sim.config.rom_center == pytest.approx(s.ns0)
+        assert wait_until(lambda: session.panels.scenario.value == "B")  # panels follow
+        assert session.panels.rom_width.value == pytest.approx(20.0)
+        t = sim.state.t
+        time.sleep(0.3)
+        assert sim.state.t > t + 0.1  # the scenario shown was not echoed into another reset
+
+        panel.profile_name.value = "narrow B"
+        panel.profile_procedure.value = "tumour resection"
+        act("profile_save")
+        assert wait_until(lambda: "narrow B" in {p.name for p in store.list_profiles()})
+        saved = store.get_profile("narrow B").settings
+        assert (saved.scenario, saved.strategy) == ("B", "nso")
+        assert saved.rom_lower_rad == pytest.approx(math.radians(-10.0))
+        panel.profile_new_name.value = "narrow B2"
+        act("profile_rename")
+        assert wait_until(lambda: panel.profile_pick.value == "narrow B2")
+
+        panel.profile_pick.value = "Scenario A (paper)"
+        act("profile_delete_ask")
+        assert wait_until(lambda: "cannot be deleted" in session.panels.message.content)
+        assert training.panel.modal is None  # no confirmation offered for a built-in
+        panel.profile_pick.value = "narrow B2"
+        act("profile_delete_ask")
+        assert wait_until(lambda: training.panel.modal is not None)
+        act("profile_delete", profile="narrow B2")
+        assert wait_until(lambda: "narrow B2" not in {p.name for p in store.list_profiles()})
+        assert wait_until(lambda: training.panel.modal is None)
+
+        # a trial with a profile runs with its settings; a reset from the panel aborts it
+        panel.trainee.value = tv.NO_TRAINEE
+        act("start")
+        assert wait_until(lambda: "add or choose a trainee" in session.panels.message.content)
+        store.add_trainee("carol")  # added in another tab: picked by its name here
+        panel.new_trainee.value = " carol "
+        act("add_trainee")
+        assert wait_until(lambda: panel.trainee.value == "carol")
+        panel.profile.value = "Scenario A (paper)"
+        act("profile")
+        assert wait_until(lambda: panel.scenario.value == "A" and panel.scenario.disabled)
+        act("start")
+        assert wait_until(lambda: training.rec.state == "running")
+        assert sim.config.scenario == "A" and sim.config.rom_width == pytest.approx(
+            math.radians(100.0))
+        session.inputs.command("reset", scenario="A")
+        assert wait_until(lambda: training.rec.state == "aborted")
+        assert store.list_trials() == []
+    finally:
+        stop(app)
