@@ -303,12 +303,18 @@ def test_a_trial_from_the_browser_is_scored_stored_replayed_and_exported(store):
 
 
 
-def test_serve_exits_with_the_reason_when_the_database_cannot_be_opened(tmp_path):
+def test_serve_refuses_a_database_it_cannot_open_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
     from app.web.server import open_training_store
 
-    for bad in ("mysql://host/db", str(tmp_path)):  # an unknown scheme; a directory
-        with pytest.raises(SystemExit, match="cannot open the training database"):
-            open_training_store(bad)
+    with pytest.raises(ValueError, match="cannot open the training database 'mysql://h/db'"):
+        open_training_store("mysql://h/db")  # an unknown scheme
+    result = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", "0", "--db",
+                             str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr  # a directory
+    assert result.stderr.startswith("nso-sim serve: error: cannot open the training database")
 
 
 def test_rom_profiles_from_the_panel(store):

@@ -108,16 +108,15 @@ def stop(app: App) -> None:
 
 
 def open_training_store(db: str | None):
-    """The training store at ``db`` (None: the default SQLite file); SystemExit with the reason
-    when it cannot be opened."""
+    """The training store at ``db`` (None: the default SQLite file); ValueError with the reason
+    when it cannot be opened (the command line prints it as one error line, exit 2)."""
     from app.training import StorageError, default_db_path, open_store
 
     try:
         return open_store(db)
     except (StorageError, ValueError, OSError) as exc:
         where = db if db is not None else str(default_db_path())
-        raise SystemExit(f"nso-sim serve: cannot open the training database {where!r}: {exc}"
-                         ) from None
+        raise ValueError(f"cannot open the training database {where!r}: {exc}") from None
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080, shared: bool = False,
