@@ -329,6 +329,24 @@ def test_abort_saves_nothing_then_a_paused_second_trial_is_number_two(store):
     assert [t.number for t in store.list_trials("bob")] == [1, 2]
 
 
+def test_a_trainee_deleted_elsewhere_gets_a_fresh_session(store):
+    """Another tab deletes the trainee (and so this recorder's session): the next trial
+    starts a new trainee record and session instead of failing to save."""
+    from app.sim import SimConfig, Simulation
+
+    rec = TrialRecorder(store)
+    ex = scaled(get_exercise("parabola"), 0.5)
+    sim = Simulation(SimConfig(strategy="NSO", scenario="A"))
+    first = drive(sim, rec, rec.start(sim, ex, "carol"))
+    assert first.result.trial is not None
+    store.delete_trainee("carol")
+    sim.reset()
+    second = drive(sim, rec, rec.start(sim, ex, "carol"))
+    assert second.result.error is None and second.result.trial is not None
+    assert second.result.trial.number == 1
+    assert [t.number for t in store.list_trials("carol")] == [1]
+
+
 def test_start_refuses_off_start_and_a_reset_aborts(store):
     from app.sim import SimConfig, Simulation
 

@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from app.training.errors import StorageError
+from app.training.errors import NotFound, StorageError
 from app.training.exercises import (
     Exercise,
     PlacedPath,
@@ -231,6 +231,11 @@ class TrialRecorder:
             return placed
 
     def _open_session(self, trainee: str) -> None:
+        if self._session_id is not None:
+            try:  # the trainee (and with it this session) may have been deleted meanwhile
+                self._store.get_session(self._session_id)
+            except NotFound:
+                self._session_id = None
         if self._session_id is not None and trainee.strip() == self._trainee:
             return
         found = self._store.get_or_create_trainee(trainee)
