@@ -133,6 +133,8 @@ def serve(host: str = "127.0.0.1", port: int = 8080, shared: bool = False,
             ~/.local/share/nso-sim/nso-sim.sqlite). Trainees, trials and ROM profiles live
             there; it is opened once and shared by every tab.
     """
+    if not 0 <= port <= 65535:
+        raise ValueError(f"port must be in 0..65535 (0 = any free port), got {port}")
     simulator = simulator_available()
     store = open_training_store(db) if simulator else None
     try:
