@@ -112,6 +112,11 @@ def test_degree_labels():
     assert geo.interval_deg((math.radians(170.0), math.radians(200.0))) == "[170.0°, 200.0°]"
     assert "no bound" in geo.interval_deg((-math.inf, math.inf))
     assert "infeasible" in geo.interval_deg(None)
+    # near the current ns, bounds read as one continuous range with it
+    ns = math.radians(91.7) + 4 * math.pi  # unwrapped
+    assert geo.deg(ns + math.radians(103.8), near=ns) == "195.5°"
+    assert geo.deg(ns + math.radians(103.8)) == "-164.5°"
+    assert geo.interval_deg((ns - 0.2, ns + 0.2), near=ns) == "[80.2°, 103.2°]"
 
 
 def test_gauges():

@@ -147,23 +147,33 @@ def wrap_angle(x: float) -> float:
     return w - TWO_PI if w >= math.pi else w
 
 
-def deg(x: float, digits: int = 1) -> str:
-    """An angle [rad] as a degree string, wrapped to [-180, 180); '±∞' for infinities."""
+def deg(x: float, digits: int = 1, near: float | None = None) -> str:
+    """An angle [rad] as a degree string; '±∞' for infinities. Wrapped to [-180, 180), or, with
+    ``near`` (e.g. the current ns), shifted by the same multiple of 360° that wraps ``near``, so
+    that angles expressed around ns (its continuity bounds, ROM, ROM') read as one
+    continuous range with it (ns 91.7° and an upper bound 195.5°, not -164.5°)."""
     if math.isinf(x):
         return "+∞" if x > 0 else "-∞"
     if not math.isfinite(x):
         return "n/a"
+    if near is not None and math.isfinite(near):
+        return f"{math.degrees(x + wrap_angle(near) - near):.{digits}f}°"
     return f"{math.degrees(wrap_angle(x)):.{digits}f}°"
 
 
-def interval_deg(interval: tuple[float, float] | None, digits: int = 1) -> str:
-    """An interval [rad] as '[lo°, hi°]' (lo wrapped, hi = lo + width so it reads as an arc)."""
+def interval_deg(interval: tuple[float, float] | None, digits: int = 1,
+                 near: float | None = None) -> str:
+    """An interval [rad] as '[lo°, hi°]': lo wrapped (or shifted as in :func:`deg` with
+    ``near``), hi = lo + width so it reads as an arc."""
     if interval is None:
         return "none (ns infeasible)"
     lo, hi = interval
     if math.isinf(lo) or math.isinf(hi):
         return "all of (-180°, 180°] (no bound)"
-    lo_w = math.degrees(wrap_angle(lo))
+    if near is not None and math.isfinite(near):
+        lo_w = math.degrees(lo + wrap_angle(near) - near)
+    else:
+        lo_w = math.degrees(wrap_angle(lo))
     return f"[{lo_w:.{digits}f}°, {lo_w + math.degrees(hi - lo):.{digits}f}°]"
 
 

@@ -163,7 +163,8 @@ class ElbowOverlay:
             if i < len(bounds):
                 pos = tuple(geo.circle_point(_UNIT, bounds[i], 1.45 + 0.25 * i) * r)
                 self._assign(lab, "position", pos)
-                self._assign(lab, "text", f"{'ns_i' if i == 0 else 'ns̄_i'} {geo.deg(bounds[i])}")
+                name = "ns_i" if i == 0 else "ns̄_i"
+                self._assign(lab, "text", f"{name} {geo.deg(bounds[i], near=d.ns)}")
             self._assign(lab, "visible", i < len(bounds))
 
         texts = []
@@ -174,7 +175,7 @@ class ElbowOverlay:
             self._lines(handle, arc_q, lambda arc_q=arc_q, scale=scale: (
                 geo.arcs_segments(_UNIT, [arc_q], scale) if arc_q else np.zeros((0, 2, 3))))
             if ok:
-                texts.append(f"{name} {geo.interval_deg(arc)}")
+                texts.append(f"{name} {geo.interval_deg(arc, near=d.ns)}")
         if texts:  # one label for both bands, outside the middle of the ROM
             arc = d.rom if d.rom is not None else d.rom_prime
             mid = _q(0.5 * (arc[0] + arc[1]), a)

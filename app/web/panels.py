@@ -198,7 +198,7 @@ class Panels:
     def show_explorer(self, pose: ExplorerPose) -> None:
         arcs = ", ".join(geo.interval_deg(a) for a in pose.feasible) or "none"
         lines = [f"**ns** {geo.deg(pose.ns)} · **GC** {gc_label(pose.gc)}",
-                 f"**continuity interval** {geo.interval_deg(pose.continuity)}",
+                 f"**continuity interval** {geo.interval_deg(pose.continuity, near=pose.ns)}",
                  f"**feasible arcs** {arcs}"]
         if pose.warning:
             lines.append(f"⚠ {pose.warning}")

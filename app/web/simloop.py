@@ -152,7 +152,7 @@ class SimLoop:
             try:
                 self.sim.configure(rom_bounds=bounds)
                 panels.notify(f"ROM {cmd.args['bound']} bound captured at {geo.deg(s.ns)}: "
-                              f"ROM {geo.interval_deg(bounds)}", error=False)
+                              f"ROM {geo.interval_deg(bounds, near=s.ns)}", error=False)
             except ValueError as e:
                 panels.notify(f"ROM by demonstration: {e}")
             panels.sync_settings(self.sim.config)
