@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+from waiting import wait_until
 
 from app.web import geometry as geo
 from app.web.server import start, stop
@@ -18,13 +19,6 @@ from app.web.wsclient import ViserWsClient
 pytest.importorskip("app.sim", reason="app.sim (the MuJoCo simulation) is not installed")
 
 
-def wait_until(cond, timeout=5.0, step=0.02):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
 
 
 def _hand_pose(c: ViserWsClient) -> tuple[tuple, np.ndarray]:
@@ -51,10 +45,18 @@ async def _connect(port: int) -> ViserWsClient:
     return c
 
 
+async def _sessions(app, n: int, timeout: float = 5.0) -> None:
+    """Wait until viser's connect callbacks have registered ``n`` sessions."""
+    end = time.monotonic() + timeout
+    while len(app.sessions) < n and time.monotonic() < end:
+        await asyncio.sleep(0.02)
+
+
 async def _drag_hand(c: ViserWsClient, dy: float = 0.08, steps: int = 10) -> float:
     wxyz, p0 = _hand_pose(c)
     t0 = time.perf_counter()
     poses = [(wxyz, tuple(p0 + [0.0, dy * i / steps, 0.0])) for i in range(1, steps + 1)]
+    poses += poses[-1:] * 10  # hold the end pose 0.5 s, as a hand does, before letting go
     await c.drag("/hand", poses, interval=0.05)
     await asyncio.sleep(0.6)
     return t0
@@ -72,6 +74,7 @@ def test_dragging_the_hand_moves_the_links_and_ns():
             c = await _connect(app.server.get_port())
             try:
                 assert c.owner_of("/hand") != ""  # a per-tab gizmo
+                await _sessions(app, 1)
                 session = next(iter(app.sessions.values()))
                 s0 = session.sim_loop.sim.state
                 t0 = await _drag_hand(c)
@@ -100,6 +103,7 @@ def test_each_tab_has_its_own_robot():
             a = await _connect(app.server.get_port())
             b = await _connect(app.server.get_port())
             try:
+                await _sessions(app, 2)
                 assert len(app.sessions) == 2
                 t0 = await _drag_hand(a)
                 return a.pose_updates(t0, "/robot/"), b.pose_updates(t0, "/robot/")

@@ -11,20 +11,12 @@ import urllib.request
 
 import numpy as np
 import pytest
+from waiting import wait_until
 
 from app import kinematics as kin
 from app.web import geometry as geo
 from app.web.server import start, stop
 from app.web.wsclient import ViserWsClient
-
-
-def wait_until(cond, timeout=5.0, step=0.02):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
 
 
 @pytest.fixture

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from waiting import wait_until as _wait_until
 
 from app.training import RomSettings, Trial, TrialData, open_store
 from app.training.exercises import EXERCISES, arc_length, get_exercise, scaled
@@ -147,17 +148,14 @@ from app.web import geometry as geo  # noqa: E402
 from app.web.server import start, stop  # noqa: E402
 from app.web.wsclient import ViserWsClient  # noqa: E402
 
+
+def wait_until(cond, timeout=10.0, step=0.02):
+    return _wait_until(cond, timeout, step)
+
+
 T_TOOL_HANDLE = np.linalg.inv(kin.T_FLANGE_TOOL) @ kin.T_FLANGE_HANDLE
 QUICK = scaled(get_exercise("parabola"), 0.5)  # 6.7 cm: a trial of about 2 s
 
-
-def wait_until(cond, timeout=10.0, step=0.02):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
 
 
 async def async_wait(cond, timeout=10.0):
@@ -300,7 +298,6 @@ def test_a_trial_from_the_browser_is_scored_stored_replayed_and_exported(store):
         stop(app)
 
     assert store.list_trials() == []  # the trainee was deleted with their trials
-
 
 
 def test_serve_refuses_a_database_it_cannot_open_in_one_line(tmp_path):
