@@ -231,3 +231,14 @@ def test_gc_labels_round_trip():
         assert gc_label(parse_gc(label)) == label
     with pytest.raises(ValueError):
         parse_gc("(+, +)")
+
+
+def test_the_panel_shows_the_rom_both_ways():
+    """"ROM X deg" is the total width: the panel shows it and dns = X / 2, and ROM'."""
+    from app.sim import SimConfig, Simulation
+    from app.web.simloop import SimLoop
+
+    sim = Simulation(SimConfig(scenario="A"))
+    line = SimLoop._rom_line(sim.state)
+    assert "ROM width **100.0°** (Δns ±50.0°)" in line
+    assert "[-50.0°, 50.0°]" in line and "ROM' [-50.0°, 50.0°]" in line

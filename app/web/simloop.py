@@ -281,6 +281,7 @@ class SimLoop:
                 panels.show_gauges(s.stiffness, config.k_min, config.k_max, f,
                                    config.hand_force_max)
                 panels.text(panels.status, "status", self._status_line(s))
+                panels.text(panels.rom_text, "rom", self._rom_line(s))
                 panels.tick()
             if now >= self._next_plots:
                 self._next_plots = now + PLOT_PERIOD
@@ -301,6 +302,17 @@ class SimLoop:
             rom_prime=s.rom_prime if s.strategy == "NSO" else None,
             ns_des=s.ns_des if show_rom else None,
             marker_colour=geo.gauge_colour(s.stiffness, s.config.k_min, s.config.k_max))
+
+    @staticmethod
+    def _rom_line(s) -> str:
+        """The ROM both ways ("ROM X°" is the total width; dns = X / 2), and ROM'."""
+        lo, hi = s.rom
+        width = math.degrees(hi - lo)
+        centre = geo.deg(0.5 * (lo + hi), near=s.ns)
+        line = (f"ROM width **{width:.1f}°** (Δns ±{width / 2:.1f}°), centre {centre}: "
+                f"{geo.interval_deg(s.rom, near=s.ns)}")
+        note = f" ({s.rom_prime_note})" if s.rom_prime_note else ""
+        return line + f"  \nROM' {geo.interval_deg(s.rom_prime, near=s.ns)}{note}"
 
     def _status_line(self, s) -> str:
         parts = [f"**{s.strategy}** · scenario {s.config.scenario}", f"ns {geo.deg(s.ns)}"]
