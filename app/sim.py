@@ -318,6 +318,7 @@ class Simulation:
         self._warnings = [self.data.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADQACC,
                                                          mujoco.mjtWarning.mjWARN_BADQVEL,
                                                          mujoco.mjtWarning.mjWARN_BADQPOS)]
+        self._all_warnings = list(self.data.warning)
         self._reset_state()
 
     def _reset_state(self) -> None:
@@ -510,7 +511,12 @@ class Simulation:
                 if w[0].number or w[1].number or w[2].number:
                     self._recover()
                 elif self._rows % _GOOD_STATE_EVERY == 0:
-                    self._save_good_state()
+                    # any other MuJoCo warning (e.g. a full contact buffer) also means the
+                    # physics can no longer be trusted: checked here, every 100 steps
+                    if any(x.number for x in self._all_warnings):
+                        self._recover()
+                    else:
+                        self._save_good_state()
 
     def _save_good_state(self) -> None:
         d = self.data

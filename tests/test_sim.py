@@ -466,3 +466,14 @@ def test_reset_and_scenario_switch():
     sim.configure(scenario="A")
     sim.step(1)
     assert sim.obstacle is None and sim.state.elbow_clearance == math.inf
+
+
+def test_any_mujoco_warning_resets_to_the_last_good_state():
+    sim = Simulation(SimConfig(strategy="NSO", scenario="A"))
+    sim.step(150)
+    sim.data.warning[mujoco.mjtWarning.mjWARN_CONTACTFULL].number = 1
+    sim.step(100)
+    assert sim.recoveries == 1 and sim.state.status == "recovered"
+    assert all(w.number == 0 for w in sim.data.warning)
+    sim.step(1000)
+    assert sim.recoveries == 1 and sim.state.status == "ok"
