@@ -3,7 +3,8 @@
 FROM python:3.11-slim
 WORKDIR /opt/nso-sim
 COPY . .
-RUN pip install --no-cache-dir ".[postgres]"
+# editable: the app reads robot_description/ next to app/ in this checkout
+RUN pip install --no-cache-dir -e ".[postgres]"
 ENV XDG_DATA_HOME=/data
 VOLUME ["/data"]
 EXPOSE 8080
