@@ -104,7 +104,7 @@ class ElbowOverlay:
                             for i, a in enumerate(("top-center", "bottom-center"))]
         self.rom_label = scene.add_label(f"{p}/rom_label", "", anchor="center-left",
                                          visible=False, **lab)
-        _set_lines(self.circle, geo.arcs_segments(_UNIT, [(-math.pi, math.pi)], 1.0,
+        set_lines(self.circle, geo.arcs_segments(_UNIT, [(-math.pi, math.pi)], 1.0,
                                                   math.radians(6.0)))
 
     # --- change-filtered assignment ------------------------------------------------------------
@@ -124,7 +124,7 @@ class ElbowOverlay:
         if self._sent.get(k) == key:
             return
         self._sent[k] = key
-        _set_lines(handle, make())
+        set_lines(handle, make())
 
     # --- the frame -------------------------------------------------------------------------------
 
@@ -193,7 +193,7 @@ class ElbowOverlay:
         self.root.remove()
 
 
-def _set_lines(handle, segments: np.ndarray) -> None:
+def set_lines(handle, segments: np.ndarray) -> None:
     """Show ``segments`` on a line-segments handle, or hide it when there are none."""
     if len(segments) == 0:
         handle.visible = False

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from app import model
+from app.web.overlays import set_lines
 from app.web.scene import FastUrdf
 from app.web.training_view import DrawnPath, ring_segments
 
@@ -24,14 +25,6 @@ GHOST = (90, 150, 255, 0.45)  # RGBA, the ghost robot's meshes
 DRAW_STEP = 0.002  # [m] the part done is redrawn when it grew by more than this
 RING_STEP = 1.0 / 24  # the hold ring is redrawn in steps of this fraction
 _EMPTY = np.zeros((1, 2, 3), dtype=np.float32)
-
-
-def _set_lines(handle, segments: np.ndarray) -> None:
-    if len(segments) == 0:
-        handle.visible = False
-        return
-    handle.points = segments.astype(np.float32)
-    handle.visible = True
 
 
 class TrainingScene:
@@ -85,8 +78,8 @@ class TrainingScene:
         if key != self._key:
             self._key = key
             done, todo = path.split(s)
-            _set_lines(self.done, done)
-            _set_lines(self.todo, todo)
+            set_lines(self.done, done)
+            set_lines(self.todo, todo)
         colours = tuple(DONE if i < targets_done else NEXT if i == targets_done else TARGET
                         for i in range(len(self.targets)))
         if colours != self._colours:
@@ -101,7 +94,7 @@ class TrainingScene:
             if ring_key is None:
                 self.ring.visible = False
             else:
-                _set_lines(self.ring, ring_segments(path.targets[nxt], axis, 0.012,
+                set_lines(self.ring, ring_segments(path.targets[nxt], axis, 0.012,
                                                     ring_key[1] * RING_STEP))
 
     # --- the ghost robot -------------------------------------------------------------------------
