@@ -142,7 +142,7 @@ def bench_control(json: bool = False, seconds: float = 3.0, scenario: str = "B",
         full.append(clock() - t0)
     # the controller kernel alone, on the current state (same inputs as inside step)
     kernel = []
-    row = np.zeros(ctl.N_LOG)
+    log = np.zeros((1, ctl.N_LOG))
     for _ in range(n):
         mujoco.mj_step1(sim.model, sim.data)
         mujoco.mj_fullM(sim.model, sim.data, sim._M)
@@ -151,7 +151,7 @@ def bench_control(json: bool = False, seconds: float = 3.0, scenario: str = "B",
         ctl.control_step(sim.data.time, sim._q, sim._qd, sim._M, sim._Jp, sim._Jr, sim._bias,
                          sim._p_tool, sim._R_tool, sim._Je, sim._p_elbow, sim._instrument,
                          sim._params, sim._prev_params, sim._cstate.copy(), sim._hand,
-                         sim._tool, sim._elbow, sim._ctrl_out, sim._qfrc_out, row)
+                         sim._tool, sim._elbow, sim._ctrl_out, sim._qfrc_out, log, 0)
         kernel.append(clock() - t0)
         mujoco.mj_step2(sim.model, sim.data)
     # bare mj_step of the same model, gravity compensated so that it stays put

@@ -307,7 +307,7 @@ def _null_torque(params, ns, cont_kind, cont_lo, cont_hi, last_lo, last_hi, coef
 
 @njit(cache=True)
 def control_step(t, q, qd, M, Jp, Jr, bias, p_tool, R_tool, Je, p_elbow_body, instrument,
-                 params, prev_params, state, hand, tool, elbow, ctrl, qfrc, log):
+                 params, prev_params, state, hand, tool, elbow, ctrl, qfrc, log, row):
     """One control step. Inputs: time t [s]; q, qd (7); M (7x7); Jp, Jr (3x7) tool-tip
     Jacobians; bias (7) = c(q, qd) + g(q); tool pose p_tool (3), R_tool (3x3); Je (3x7) elbow
     Jacobian (used when elbow[0] > 0); p_elbow_body (3) the elbow point; instrument (2x3) the
@@ -315,7 +315,8 @@ def control_step(t, q, qd, M, Jp, Jr, bias, p_tool, R_tool, Je, p_elbow_body, in
     flange's orientation); params / prev_params (N_PARAMS); state
     (N_STATE, updated); targets hand, tool (13: active, p, R row-major — hand: the handle's
     target; tool: the tip's target), elbow (4). Outputs: ctrl (7) commanded motor torques,
-    qfrc (7) external generalized forces, log (N_LOG). Returns the status bits."""
+    qfrc (7) external generalized forces, and row ``row`` of the ring buffer log (n, N_LOG).
+    Returns the status bits."""
     status = 0
     for i in range(7):
         if not (math.isfinite(q[i]) and math.isfinite(qd[i])):
@@ -487,29 +488,30 @@ def control_step(t, q, qd, M, Jp, Jr, bias, p_tool, R_tool, Je, p_elbow_body, in
                    + Jr[0, i] * Mt0 + Jr[1, i] * Mt1 + Jr[2, i] * Mt2
                    + Je[0, i] * Fe[0] + Je[1, i] * Fe[1] + Je[2, i] * Fe[2])
     # --- log row ---------------------------------------------------------------------------------
-    log[L_T] = t
+    lg = log[row]
+    lg[L_T] = t
     for i in range(7):
-        log[L_Q + i] = q[i]
-        log[L_QD + i] = qd[i]
-        log[L_TAU + i] = tau_cmd[i]
-        log[L_TAU_EXT + i] = qfrc[i]
-    log[L_NS] = ns
-    log[L_NS_DES] = ns_des
-    log[L_ROM], log[L_ROM + 1] = rom_lo, rom_hi
-    log[L_ROMP], log[L_ROMP + 1] = romp_lo, romp_hi
-    log[L_CONT], log[L_CONT + 1] = cont[0], cont[1]
-    log[L_K] = K
+        lg[L_Q + i] = q[i]
+        lg[L_QD + i] = qd[i]
+        lg[L_TAU + i] = tau_cmd[i]
+        lg[L_TAU_EXT + i] = qfrc[i]
+    lg[L_NS] = ns
+    lg[L_NS_DES] = ns_des
+    lg[L_ROM], lg[L_ROM + 1] = rom_lo, rom_hi
+    lg[L_ROMP], lg[L_ROMP + 1] = romp_lo, romp_hi
+    lg[L_CONT], lg[L_CONT + 1] = cont[0], cont[1]
+    lg[L_K] = K
     for i in range(3):
-        log[L_P_TOOL + i] = p_tool[i]
-        log[L_P_HANDLE + i] = p_h[i]
-        log[L_HAND_F + i] = Fh[i]
-        log[L_HAND_M + i] = Mh[i]
-        log[L_ELBOW_F + i] = Fe[i]
-        log[L_P_ELBOW + i] = pts[1, i]
+        lg[L_P_TOOL + i] = p_tool[i]
+        lg[L_P_HANDLE + i] = p_h[i]
+        lg[L_HAND_F + i] = Fh[i]
+        lg[L_HAND_M + i] = Mh[i]
+        lg[L_ELBOW_F + i] = Fe[i]
+        lg[L_P_ELBOW + i] = pts[1, i]
         for j in range(3):
-            log[L_R_TOOL + 3 * i + j] = R_tool[i, j]
-    log[L_STATUS] = status
-    log[L_STRATEGY] = params[P_STRATEGY]
-    log[L_ROMP_FLAG] = flag
-    log[L_BETA] = state[S_BETA]
+            lg[L_R_TOOL + 3 * i + j] = R_tool[i, j]
+    lg[L_STATUS] = status
+    lg[L_STRATEGY] = params[P_STRATEGY]
+    lg[L_ROMP_FLAG] = flag
+    lg[L_BETA] = state[S_BETA]
     return status

@@ -481,11 +481,11 @@ class Simulation:
             mujoco.mj_jac(m, d, self._Je, None, self._p_elbow, self._elbow_body)
         else:
             self._Je[:] = 0.0
-        row = self._log[self._rows % HISTORY_ROWS]
         bits = ctl.control_step(d.time, self._q, self._qd, self._M, self._Jp, self._Jr,
                                 self._bias, self._p_tool, self._R_tool, self._Je, self._p_elbow,
                                 self._instrument, self._params, self._prev_params, self._cstate,
-                                self._hand, self._tool, self._elbow, d.ctrl, d.qfrc_applied, row)
+                                self._hand, self._tool, self._elbow, d.ctrl, d.qfrc_applied,
+                                self._log, self._rows % HISTORY_ROWS)
         if write_log:
             self._rows += 1
         return bits
