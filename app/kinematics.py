@@ -37,6 +37,7 @@ alpha signs (+, -, -, +, +, -, 0) the joint angles read
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -706,3 +707,60 @@ def continuity_interval(T_base_flange, gc, ns: float, limits=JOINT_LIMITS,
     if kind == 0:
         return None
     return float(out[0]), float(out[1])
+
+# ================================================================================================
+# The elbow circle (NSO-METHOD.md §2, step 3), for drawing and for placing things around it
+# ================================================================================================
+
+
+class ElbowCircle(NamedTuple):
+    """The circle on which the elbow can move while the wrist and shoulder stay fixed."""
+
+    centre: np.ndarray
+    """(3,) centre [m], in the base frame."""
+    radius: float
+    """Radius [m]."""
+    axis: np.ndarray
+    """(3,) unit shoulder -> wrist direction (the circle's normal)."""
+    u_cos: np.ndarray
+    """(3,) unit vector from the centre towards the elbow at ns = 0."""
+    u_sin: np.ndarray
+    """(3,) unit vector from the centre towards the elbow at ns = +pi/2."""
+
+
+def elbow_circle(shoulder: np.ndarray, wrist: np.ndarray, d_se: float = D_SE,
+                 d_ew: float = D_EW) -> ElbowCircle:
+    """The elbow circle for a shoulder and wrist position (3-vectors [m]).
+
+    Centre c = s + d_se cos(b) u, radius r = d_se sin(b), cos b = (d_se² + L² - d_ew²) /
+    (2 d_se L); the elbow at ns is c + r (cos ns u_cos + sin ns u_sin) (:func:`circle_point`).
+    Raises KinematicsError (a ValueError) where ns is undefined: the wrist straight above or
+    below the shoulder (w - s parallel to z0), or L outside |d_se - d_ew| < L < d_se + d_ew.
+    """
+    s = np.asarray(shoulder, dtype=float)
+    x = np.asarray(wrist, dtype=float) - s
+    length = float(np.linalg.norm(x))
+    if not (abs(d_se - d_ew) < length < d_se + d_ew):
+        raise KinematicsError(f"shoulder-wrist distance {length:.4f} m is out of reach")
+    axis = x / length
+    z_cross = np.cross(np.array([0.0, 0.0, 1.0]), x)
+    n = float(np.linalg.norm(z_cross))
+    if n < 1e-9 * length:
+        raise KinematicsError("the wrist is straight above or below the shoulder (ns undefined)")
+    u_sin = z_cross / n
+    u_cos = np.cross(x, u_sin)
+    u_cos /= np.linalg.norm(u_cos)
+    cos_b = (d_se**2 + length**2 - d_ew**2) / (2.0 * d_se * length)
+    cos_b = min(1.0, max(-1.0, cos_b))
+    sin_b = math.sqrt(max(0.0, 1.0 - cos_b**2))
+    return ElbowCircle(s + d_se * cos_b * axis, d_se * sin_b, axis, u_cos, u_sin)
+
+
+def circle_point(circle: ElbowCircle, ns: float | np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Point(s) at null-space angle ns [rad] (scalar -> (3,), (N,) -> (N, 3)).
+
+    ``scale`` multiplies the radius (to draw concentric bands just outside the circle).
+    """
+    ns_arr = np.asarray(ns, dtype=float)
+    c, s = np.cos(ns_arr)[..., None], np.sin(ns_arr)[..., None]
+    return circle.centre + scale * circle.radius * (c * circle.u_cos + s * circle.u_sin)

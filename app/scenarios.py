@@ -76,26 +76,12 @@ class Scenario:
         return microscope_position(self.T_base_flange, self.ns0 + math.radians(45.0))
 
 
-def elbow_circle(T_base_flange: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """The elbow's circle for a flange pose: (centre [m], radius [m], u_cos, u_sin) — the elbow
-    at ns is centre + radius (cos ns u_cos + sin ns u_sin) (NSO-METHOD.md §2, step 3)."""
-    s = np.array([0.0, 0.0, kin.D_BS])
-    w = T_base_flange[:3, 3] - kin.D_WF * T_base_flange[:3, 2]
-    x = w - s
-    L = float(np.linalg.norm(x))
-    u = x / L
-    u_sin = np.cross([0.0, 0.0, 1.0], u)
-    u_sin /= np.linalg.norm(u_sin)
-    u_cos = np.cross(u, u_sin)
-    cb = (kin.D_SE**2 + L**2 - kin.D_EW**2) / (2 * kin.D_SE * L)
-    return s + kin.D_SE * cb * u, kin.D_SE * math.sqrt(1 - cb * cb), u_cos, u_sin
-
-
 def microscope_position(T_base_flange: np.ndarray, ns: float) -> tuple[float, float, float]:
     """Head centre on the elbow circle at ``ns``, moved outwards by its radius + 4 cm [m]."""
-    c, r, u_cos, u_sin = elbow_circle(T_base_flange)
-    radial = math.cos(ns) * u_cos + math.sin(ns) * u_sin
-    p = c + (r + MICROSCOPE_HEAD_RADIUS + 0.04) * radial
+    circle = kin.elbow_circle([0.0, 0.0, kin.D_BS],
+                              T_base_flange[:3, 3] - kin.D_WF * T_base_flange[:3, 2])
+    p = kin.circle_point(circle, ns, scale=(circle.radius + MICROSCOPE_HEAD_RADIUS + 0.04)
+                         / circle.radius)
     return float(p[0]), float(p[1]), float(p[2])
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from app import controller as ctl
 from app import kinematics as kin
-from app.scenarios import SCENARIOS, elbow_circle
+from app.scenarios import SCENARIOS
 from app.sim import HISTORY_ROWS, SimConfig, Simulation
 from app.strategies import (
     DP,
@@ -30,6 +30,11 @@ from app.strategies import (
 DEG = math.pi / 180
 # A plausible set of joint-torque errors (what makes an unstiffened null space drift).
 OFFSETS = (0.04, -0.04, 0.19, 0.03, -0.16, 0.11, 0.39)
+
+
+def elbow_circle_of(T_base_flange: np.ndarray) -> kin.ElbowCircle:
+    wrist = T_base_flange[:3, 3] - kin.D_WF * T_base_flange[:3, 2]
+    return kin.elbow_circle([0.0, 0.0, kin.D_BS], wrist)
 
 
 def guide(sim: Simulation, seconds: float, amp: float = 0.15, period: float = 4.0,
@@ -275,9 +280,7 @@ def test_nso_holds_the_margin_when_the_elbow_is_pushed():
                 s = sim.state
                 lo, hi = s.continuity
                 towards = lo if s.ns - lo < hi - s.ns else hi
-                c, r, u_cos, u_sin = elbow_circle(s.T_base_flange)
-                sim.set_elbow_push(c + r * (math.cos(towards) * u_cos
-                                            + math.sin(towards) * u_sin))
+                sim.set_elbow_push(kin.circle_point(elbow_circle_of(s.T_base_flange), towards))
 
         guide(sim, 8.0, amp=0.10, on_step=push)
         h = sim.history()
@@ -381,9 +384,8 @@ def test_wrist_over_the_shoulder_is_survived():
 def test_joint_limits_are_reached_safely():
     sim = Simulation(SimConfig(strategy="DP", scenario="B"))
     sim.set_hand_target(sim.state.T_base_handle)  # the hand holds the instrument
-    c, r, u_cos, u_sin = elbow_circle(sim.state.T_base_flange)
     ns = sim.state.continuity[0] - 0.5  # push the elbow well past the lower bound
-    sim.set_elbow_push(c + 2 * r * (math.cos(ns) * u_cos + math.sin(ns) * u_sin))
+    sim.set_elbow_push(kin.circle_point(elbow_circle_of(sim.state.T_base_flange), ns, 2.0))
     statuses = set()
     for _ in range(80):
         sim.step(100)

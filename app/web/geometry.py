@@ -17,68 +17,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 
-from app.kinematics import D_EW, D_SE
+from app.kinematics import ElbowCircle, circle_point, elbow_circle  # noqa: F401 (re-exported)
 
 Arc = tuple[float, float]
 """An arc of the circle as (lo, hi) in [rad], lo <= hi; hi may exceed pi (an arc through ±pi)."""
 
 TWO_PI = 2.0 * math.pi
-_Z0 = np.array([0.0, 0.0, 1.0])
-
-
-class ElbowCircle(NamedTuple):
-    """The circle on which the elbow can move while the wrist and shoulder stay fixed."""
-
-    centre: np.ndarray
-    """(3,) centre [m], in the base frame."""
-    radius: float
-    """Radius [m]."""
-    axis: np.ndarray
-    """(3,) unit shoulder -> wrist direction (the circle's normal)."""
-    u_cos: np.ndarray
-    """(3,) unit vector from the centre towards the elbow at ns = 0."""
-    u_sin: np.ndarray
-    """(3,) unit vector from the centre towards the elbow at ns = +pi/2."""
-
-
-def elbow_circle(shoulder: np.ndarray, wrist: np.ndarray, d_se: float = D_SE,
-                 d_ew: float = D_EW) -> ElbowCircle:
-    """The elbow circle for a shoulder and wrist position (3-vectors [m]).
-
-    Raises ValueError where ns is undefined: the wrist straight above or below the shoulder
-    (w - s parallel to z0), or a shoulder-wrist distance L outside |d_se - d_ew| < L < d_se + d_ew.
-    """
-    s = np.asarray(shoulder, dtype=float)
-    x = np.asarray(wrist, dtype=float) - s
-    length = float(np.linalg.norm(x))
-    if not (abs(d_se - d_ew) < length < d_se + d_ew):
-        raise ValueError(f"shoulder-wrist distance {length:.4f} m is out of reach")
-    axis = x / length
-    z_cross = np.cross(_Z0, x)
-    n = float(np.linalg.norm(z_cross))
-    if n < 1e-9 * length:
-        raise ValueError("the wrist is straight above or below the shoulder (ns undefined)")
-    u_sin = z_cross / n
-    u_cos = np.cross(x, u_sin)
-    u_cos /= np.linalg.norm(u_cos)
-    cos_b = (d_se**2 + length**2 - d_ew**2) / (2.0 * d_se * length)
-    cos_b = min(1.0, max(-1.0, cos_b))
-    sin_b = math.sqrt(max(0.0, 1.0 - cos_b**2))
-    return ElbowCircle(s + d_se * cos_b * axis, d_se * sin_b, axis, u_cos, u_sin)
-
-
-def circle_point(circle: ElbowCircle, ns: float | np.ndarray, scale: float = 1.0) -> np.ndarray:
-    """Point(s) at null-space angle ns [rad] (scalar -> (3,), (N,) -> (N, 3)).
-
-    ``scale`` multiplies the radius (to draw concentric bands just outside the circle).
-    """
-    ns_arr = np.asarray(ns, dtype=float)
-    c, s = np.cos(ns_arr)[..., None], np.sin(ns_arr)[..., None]
-    return circle.centre + scale * circle.radius * (c * circle.u_cos + s * circle.u_sin)
 
 
 def ns_of_point(circle: ElbowCircle, point: np.ndarray) -> float:
