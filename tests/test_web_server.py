@@ -209,3 +209,29 @@ def test_the_fast_send_path_queues_what_viser_setters_queue():
                 assert np.asarray(getattr(a, k)).dtype == np.asarray(getattr(b, k)).dtype
     finally:
         server.stop()
+
+
+def test_the_fast_wire_serialises_poses_as_viser_does():
+    """app.web.send.install_fast_wire: for poses of plain floats the dict is viser's own, and
+    anything else (numpy scalars, ints, a wrong length) still goes through viser's walk."""
+    from viser import _messages as vm
+    from viser.infra._messages import Message
+
+    from app.web.send import install_fast_wire
+
+    install_fast_wire()
+    rng = np.random.default_rng(11)
+    for cls, field, n in ((vm.SetOrientationMessage, "wxyz", 4),
+                          (vm.SetPositionMessage, "position", 3)):
+        assert getattr(cls.as_serializable_dict, "fast_wire", False)
+        for i in range(200):
+            raw = rng.normal(size=n + (i % 7 == 0))
+            value = {0: tuple(map(float, raw)), 1: tuple(raw), 2: tuple(int(x) for x in raw),
+                     3: tuple(np.float32(x) for x in raw)}[i % 4]
+            msg = cls(f"/robot/link{i}", value)  # type: ignore[arg-type]
+            if i % 5 == 0:
+                msg.owner = f"client-{i}"
+            fast = msg.as_serializable_dict([])
+            viser_own = Message.as_serializable_dict(msg, [])
+            assert fast == viser_own
+            assert [type(x) for x in fast[field]] == [type(x) for x in viser_own[field]]

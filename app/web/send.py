@@ -7,7 +7,9 @@ simulator changes a dozen nodes 45 times a second in every tab, and the callers 
 that a value changed (they filter by a tolerance), so these functions do only what the setters
 do after their comparison: store the value on the handle and queue the same message through the
 handle's scene API (which stamps it with its owner). ``tests/test_web_server.py`` checks that
-the messages are the ones the setters send.
+the messages are the ones the setters send. :func:`install_fast_wire` does the same for the
+other end, viser's event loop, which serialises every message of every tab: poses of plain
+floats skip its generic walk (21.7 -> 3.1 µs a message here).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 
 import numpy as np
 from viser import _messages
+from viser.infra._messages import wire_field_names
 
 
 def send_wxyz(handle, wxyz) -> None:
@@ -51,3 +54,40 @@ def send_props(handle, **updates: Any) -> None:
             wire[name] = value
         setattr(props, name, value)
     impl.api._queue_scene_message(_messages.SceneNodeUpdateMessage(impl.name, wire))
+
+
+
+_POSE_WIRE: dict[type[Any], str] = {_messages.SetOrientationMessage: "wxyz",
+                                    _messages.SetPositionMessage: "position"}
+
+
+def install_fast_wire() -> None:
+    """Serialise viser's orientation and position messages without its generic walk.
+
+    viser 1.1.1 turns every message into a dict by walking its fields against their type
+    hints (~20 µs for a pose; the event loop pays it for every message of every tab, a dozen
+    per frame). For a message whose name and owner are ``str`` and whose value is a tuple of
+    ``float`` (all that :func:`send_wxyz`, :func:`send_position` and viser's own setters
+    send) that walk returns the fields unchanged; this returns the same dict directly, and
+    leaves any other message to viser (``tests/test_web_server.py`` compares the two).
+    Idempotent; called by :func:`app.web.server.start`."""
+    for cls, field in _POSE_WIRE.items():
+        if getattr(cls.as_serializable_dict, "fast_wire", False):
+            continue
+        if wire_field_names(cls) != ("name", field, "owner"):  # type: ignore[arg-type]
+            return  # another viser: keep its serialiser
+        cls.as_serializable_dict = _fast_pose_dict(cls, field, cls.as_serializable_dict)
+
+
+def _fast_pose_dict(cls, field: str, generic):
+    kind = cls.__name__
+
+    def as_serializable_dict(self, binary_buffers=None):
+        value, name, owner = getattr(self, field), self.name, self.owner
+        if (type(name) is str and type(owner) is str and type(value) is tuple
+                and all(type(x) is float for x in value)):
+            return {"name": name, field: value, "owner": owner, "type": kind}
+        return generic(self, binary_buffers)
+
+    as_serializable_dict.fast_wire = True  # type: ignore[attr-defined]
+    return as_serializable_dict

@@ -27,6 +27,7 @@ from app.errors import ConfigError, NsoSimError
 from app.web.guard import Guard, normalise_origin
 from app.web.memory import freeze_survivors, release_memory, return_large_blocks
 from app.web.scene import scenario_camera
+from app.web.send import install_fast_wire
 from app.web.view import View
 
 log = logging.getLogger("nso_sim.web")
@@ -99,6 +100,7 @@ def start(host: str = "127.0.0.1", port: int = 8080, shared: bool = False,
     """Start a server and its views (returns at once; ``stop`` ends both). ``store``: an
     open app.training.Store for the Training panel (the caller closes it after ``stop``).
     ``allow_origins``: web origins allowed besides the server's own (app.web.guard)."""
+    install_fast_wire()
     server = viser.ViserServer(host=host, port=port, label="nso-sim", verbose=verbose)
     try:
         guard = Guard(server, allow_origins)
