@@ -102,7 +102,8 @@ def _legend(rec: RomRecommendation, code: int) -> str:
     if code == kernel.SAFE:
         return "safe"
     if code > 0:
-        return f"colliding: {rec.obstacle_names[code - 1]}"
+        # a name is people's text: a "$" would start matplotlib's mathtext (and can fail it)
+        return "colliding: " + rec.obstacle_names[code - 1].replace("$", r"\$")
     if code == kernel.UNREACHABLE:
         return "no IK (out of reach)"
     return f"infeasible: {JOINT_NAMES[-code - 1]}"
