@@ -3,8 +3,11 @@
 The layout starts as the scenario's built-in one (app.planning.layouts) and goes back to it
 when the scenario changes or at *Restore the built-in layout*. With *Show the layout* its
 obstacles are drawn translucent and named, an obstacle picked in the list gets a gizmo (drag
-it to move or turn the obstacle) and its size in fields [cm]; every edit is validated by
-:class:`app.planning.Obstacle` (a refused one changes nothing and says why). The clearances of
+it to move or turn the obstacle) and its size in fields [cm]; *Add obstacle* (a kind and a
+name) puts a new one beside the robot, picked, and *Remove the obstacle* takes the picked one
+out (app.web.plan.edits). Every edit is validated by :class:`app.planning.Obstacle` (a refused
+one changes nothing and says why) and makes a new layout (``version`` counts them). The
+clearances of
 links 2-6 to each obstacle are shown live (2 Hz), nearest first. *Physical in the simulation*
 puts the robot among the layout's obstacles (app.sim.Simulation.set_layout: the scene is
 rebuilt and the simulation restarts at each change of the layout).
@@ -12,7 +15,6 @@ rebuilt and the simulation restarts at each change of the layout).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
@@ -20,52 +22,16 @@ from typing import Any
 
 import numpy as np
 
-from app.errors import NsoSimError
+from app.errors import InputError, NsoSimError
 from app.web import geometry as geo
+from app.web.plan import edits
+from app.web.plan.draw import HIDDEN, draw_layout
+from app.web.plan.edits import NO_PICK
 from app.web.text import add_markdown, escape_md, set_markdown
 
-COLOUR = (120, 170, 200)
-PICKED = (250, 170, 60)
-OPACITY = 0.35
-HIDDEN = ("floor",)
-"""Obstacles of a layout not drawn or listed (the floor is the grid)."""
 CLEARANCE_PERIOD = 0.5  # [s] between updates of the live clearances
-ROOT = "/layout"
 SIZE_SHOWN = 1e-4
 """[m] the size fields show sizes to 0.01 cm; a value within half of it is no change."""
-
-
-def draw_layout(scene, layout, picked: str | None = None, root: str = ROOT):
-    """The layout's obstacles as translucent primitives under ``root`` (a frame, returned),
-    each at its pose in the base frame, named; a capsule as a cylinder and two spheres."""
-    frame = scene.add_frame(root, show_axes=False)
-    for i, o in enumerate(layout.obstacles):
-        if o.name in HIDDEN:
-            continue
-        style = {"color": PICKED if o.name == picked else COLOUR, "opacity": OPACITY}
-        T = o.T_base_obstacle
-        node = scene.add_frame(f"{root}/{i}", show_axes=False,
-                               wxyz=geo.wxyz_from_matrix(T[:3, :3]), position=T[:3, 3])
-        if o.kind == "box":
-            scene.add_box(f"{node.name}/shape", dimensions=o.size, **style)
-        elif o.kind == "sphere":
-            scene.add_icosphere(f"{node.name}/shape", radius=o.size[0], **style)
-        else:
-            r, length = o.size
-            scene.add_cylinder(f"{node.name}/shape", radius=r, height=length, **style)
-            if o.kind == "capsule":
-                for end in (-0.5, 0.5):
-                    scene.add_icosphere(f"{node.name}/end{end:+}", radius=r,
-                                        position=(0.0, 0.0, end * length), **style)
-        scene.add_label(f"{node.name}/name", o.name, font_screen_scale=0.7)
-    return frame
-
-
-def replace_obstacle(layout, name: str, **changes):
-    """``layout`` with obstacle ``name`` changed (``size``, ``T_base_obstacle``), validated."""
-    obstacles = tuple(dataclasses.replace(o, **changes) if o.name == name else o
-                      for o in layout.obstacles)
-    return dataclasses.replace(layout, obstacles=obstacles)
 
 
 class LayoutEditor:
@@ -81,9 +47,15 @@ class LayoutEditor:
             "Physical in the simulation", initial_value=False,
             hint="the robot's links 2-6 touch the layout's obstacles (the simulation restarts "
                  "at each change of the layout)")
-        self.pick = gui.add_dropdown("obstacle", ("—",), visible=False)
+        self.pick = gui.add_dropdown("obstacle", (NO_PICK,), visible=False)
         self.sizes = [gui.add_number(f"size {i + 1} [cm]", initial_value=1.0, min=0.1,
                                      max=2000.0, step=0.5, visible=False) for i in range(3)]
+        self.remove = gui.add_button("Remove the obstacle", visible=False)
+        self.new_kind = gui.add_dropdown("new obstacle", tuple(edits.DEFAULT_SIZE),
+                                         visible=False)
+        self.new_name = gui.add_text("its name", "", visible=False,
+                                     hint=f"unique, up to {edits.NAME_CHARS} characters")
+        self.add = gui.add_button("Add obstacle", visible=False)
         self.restore = gui.add_button("Restore the built-in layout", visible=False)
         self.clearances = add_markdown(gui, "", visible=False)
         self.gizmo = view.target.scene.add_transform_controls(
@@ -94,6 +66,12 @@ class LayoutEditor:
             field.on_update(lambda _, i=i, f=field: inputs.command(
                 "layout_size", index=i, value=f.value))
         self.restore.on_click(lambda _: inputs.command("layout_restore"))
+        self.remove.on_click(lambda _: inputs.command("layout_remove",
+                                                      obstacle=self.pick.value))
+        self.add.on_click(lambda _: inputs.command("layout_add", kind=self.new_kind.value,
+                                                   obstacle=self.new_name.value))
+        self.version = 0
+        """How many edits made the layout (each a new ORLayout; a plan before is stale)."""
         self._moved: np.ndarray | None = None
         self._lock = threading.Lock()
 
@@ -121,6 +99,11 @@ class LayoutEditor:
             self._size(int(cmd.args["index"]), cmd.args["value"])
         elif name == "layout_restore":
             self._reset(self.scenario)
+            self.version += 1
+        elif name == "layout_add":
+            self._add(cmd.args["kind"], cmd.args["obstacle"])
+        elif name == "layout_remove":
+            self._remove(str(cmd.args["obstacle"]))
         else:
             return False
         return True
@@ -135,7 +118,7 @@ class LayoutEditor:
     def _pick(self, name: str) -> None:
         o = self._obstacle() if self.layout is not None else None
         if o is None or o.name != name:
-            self.gizmo.visible = False
+            self.gizmo.visible = self.remove.visible = False
             for field in self.sizes:
                 field.visible = False
             self._drawn = None
@@ -147,6 +130,7 @@ class LayoutEditor:
         T = o.T_base_obstacle
         self.gizmo.wxyz, self.gizmo.position = geo.wxyz_from_matrix(T[:3, :3]), T[:3, 3]
         self.gizmo.visible = True
+        self.remove.visible = True
         with self._lock:
             self._moved = None
         self._drawn = None  # redraw: the picked one in its colour
@@ -166,25 +150,62 @@ class LayoutEditor:
 
     def _apply(self, name: str, **changes) -> None:
         try:
-            self.layout = replace_obstacle(self.layout, name, **changes)
+            self.layout = edits.replaced(self.layout, name, **changes)
         except NsoSimError as e:
             self._notify(f"The layout: {e}")
             self._pick(name)  # the fields and the gizmo back to the obstacle as it is
             return
+        self.version += 1
         self._drawn = None
+
+    def _add(self, kind, name) -> None:
+        """A new obstacle (app.web.plan.edits), picked; a refused name changes nothing."""
+        s = self.view.sim_loop.sim.state
+        try:
+            if not isinstance(kind, str) or kind not in edits.DEFAULT_SIZE:
+                raise InputError(f"An obstacle is one of {', '.join(edits.DEFAULT_SIZE)}.")
+            name = edits.check_name(name, self.layout)
+            layout = edits.added(self.layout, edits.placed(kind, name, self.layout, s.q,
+                                                           s.T_base_tool, HIDDEN))
+        except NsoSimError as e:
+            self._notify(str(e))
+            return
+        self._set(layout, pick=name)
+        self.new_name.value = ""
+        self.view.panels.notify(f"Added the {kind} “{name}” beside the robot: drag its gizmo "
+                                "to place it, type its sizes.", error=False)
+
+    def _remove(self, name: str) -> None:
+        o = self._obstacle()
+        if o is None or o.name != name:
+            self._notify("Pick the obstacle to remove first.")
+            return
+        self._set(edits.removed(self.layout, name))
+        self.view.panels.notify(f"Removed “{name}” from the layout.", error=False)
+
+    def _set(self, layout, pick: str | None = None) -> None:
+        """An edit: ``layout`` is the new one, ``pick`` (a name) picked, or none."""
+        self.layout = layout
+        self.version += 1
+        self._options(pick)
+
+    def _options(self, pick: str | None = None) -> None:
+        names = tuple(n for n in self.layout.names if n not in HIDDEN)
+        self.pick.options = (NO_PICK, *names)
+        self.pick.value = pick if pick in names else NO_PICK
+        self._pick(self.pick.value)
+
+    def load(self, layout, scenario: str) -> None:
+        """Edit ``layout`` (an ORLayout, e.g. a ROM profile's), made for ``scenario``."""
+        self.scenario = scenario
+        self._set(layout)
 
     def _reset(self, scenario: str) -> None:
         from app.planning import builtin_layout
 
         self.scenario = scenario
         self.layout = builtin_layout(scenario)
-        names = tuple(n for n in self.layout.names if n not in HIDDEN)
-        self.pick.options = ("—", *names)
-        self.pick.value = "—"
-        self.gizmo.visible = False
-        for field in self.sizes:
-            field.visible = False
-        self._drawn = None
+        self._options()
 
     # --- the frame -------------------------------------------------------------------------------
 
@@ -201,10 +222,11 @@ class LayoutEditor:
         shown = bool(self.show.value)
         key = (shown, id(self.layout), self.pick.value)
         if key != self._drawn:  # what the page shows changed (at most a few times a minute)
-            for handle in (self.pick, self.restore, self.clearances):
+            for handle in (self.pick, self.new_kind, self.new_name, self.add, self.restore,
+                           self.clearances):
                 handle.visible = shown
             if not shown:
-                self.gizmo.visible = False
+                self.gizmo.visible = self.remove.visible = False
                 for field in self.sizes:
                     field.visible = False
             self._drawn = key
