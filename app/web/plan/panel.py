@@ -3,13 +3,15 @@ procedure's workspace, computed outside the view's loop, shown and applied (``do
 
 The layout is the scenario's built-in one (app.planning.layouts: for B the microscope's stand,
 arm and head, the patient's head and the table, the surgeon's zone), as edited in the page
-(app.web.plan.layout); the workspace is ``poses``
-tool poses reaching a skull-sized sphere from the scenario's start (app.planning.workspace).
+(app.web.plan.layout); the workspace is ``poses`` tool poses reaching a skull-sized sphere
+from the scenario's start, or taken along this tab's last recording or a stored training trial
+(app.web.plan.workspace).
 *Plan the ROM* runs :func:`app.planning.recommend_rom` on a worker thread (the planner's numba
 kernel runs without the GIL), with a progress bar; the result is its summary in words, the
 coverage map (pose × ns, safe / colliding with which obstacle / infeasible at which joint) as
 an image, and the safe arc drawn on the elbow circle. *Use the recommended ROM* sets the
 simulation's ROM to it (and, with a training store, saves it as a ROM profile with its layout).
+An edit of the layout after a plan makes that plan stale: its result is put away.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from app.scenarios import SCENARIOS
 from app.web import geometry as geo
 from app.web.overlays import UNIT, set_lines
 from app.web.plan.layout import LayoutEditor
+from app.web.plan.workspace import SKULL, Source, WorkspaceChoice, recorded_poses
 from app.web.text import add_markdown, escape_md, set_markdown
 
 log = logging.getLogger("nso_sim.web")
@@ -58,21 +61,27 @@ def coverage_image(rec, title: str) -> np.ndarray:
 
 
 def plan(scenario: str, poses: int, clearance: float, coverage: float, progress,
-         region: float = math.radians(8.0), cone: float = math.radians(3.0), layout=None):
+         region: float = math.radians(8.0), cone: float = math.radians(3.0), layout=None,
+         workspace: Source | None = None):
     """The recommendation and its image for ``layout`` (default: ``scenario``'s built-in one)
-    and the workspace of ``poses`` tool poses on the skull-sized sphere within ``region`` of
-    the start, each approached within ``cone`` [rad] (pure apart from ``progress``, called
-    with the fraction done)."""
+    and the workspace of ``poses`` tool poses: on the skull-sized sphere within ``region`` of
+    the start, each approached within ``cone`` [rad], or, when ``workspace`` loads a record,
+    at most ``poses`` along it (pure apart from ``progress``, called with the fraction done,
+    and the record's loading)."""
     from app.planning import builtin_layout, recommend_rom, skull_region
 
     sc = SCENARIOS[scenario]
     layout = builtin_layout(scenario) if layout is None else layout
-    workspace = skull_region(sc.T_base_tool, poses, cap_angle=region, cone_angle=cone, seed=0)
-    rec = recommend_rom(layout, workspace, sc.gc, sc.ns0, clearance=clearance,
-                        coverage=coverage, progress=progress)
-    title = (f"scenario {scenario}: {poses} poses within {math.degrees(region):.0f}° (cone "
-             f"{math.degrees(cone):.0f}°) x {len(rec.ns_grid)} ns, clearance "
-             f"{100 * clearance:.1f} cm, coverage {100 * coverage:.0f} %")
+    if workspace is None or workspace.load is None:
+        T = skull_region(sc.T_base_tool, poses, cap_angle=region, cone_angle=cone, seed=0)
+        where = f"within {math.degrees(region):.0f}° (cone {math.degrees(cone):.0f}°)"
+    else:
+        T = recorded_poses(workspace.load(), poses)
+        where = f"along {workspace.text}"
+    rec = recommend_rom(layout, T, sc.gc, sc.ns0, clearance=clearance, coverage=coverage,
+                        progress=progress)
+    title = (f"scenario {scenario}: {len(T)} poses {where} x {len(rec.ns_grid)} ns, "
+             f"clearance {100 * clearance:.1f} cm, coverage {100 * coverage:.0f} %")
     return layout, rec, coverage_image(rec, title)
 
 
@@ -87,8 +96,11 @@ class PlanPanel:
         with self.folder:
             self.about = add_markdown(gui, "")
             self.editor = LayoutEditor(view, gui)
+            self.workspace = WorkspaceChoice(view, gui)
             self.poses = gui.add_number("workspace poses", initial_value=POSES[2],
-                                        min=POSES[0], max=POSES[1], step=10)
+                                        min=POSES[0], max=POSES[1], step=10,
+                                        hint="on the skull, or at most this many along the "
+                                             "record")
             self.region = gui.add_number("target region [deg]", initial_value=8.0, min=1.0,
                                          max=45.0, step=1.0,
                                          hint="targets on the skull within this angle of "
@@ -116,16 +128,19 @@ class PlanPanel:
         self._next_progress = 0.0
         self.result: tuple[str, Any, Any] | None = None
         """(scenario, layout, recommendation) of the last finished run, or None."""
+        self.source: Source | None = None
+        """The workspace of the run going on or last finished."""
         self.arc = view.target.scene.add_line_segments(
             "/overlay/safe", np.zeros((1, 2, 3), np.float32), SAFE_ARC, thickness=5.0,
             thickness_units="screen", visible=False)
-        self._scenario = ""
+        self._scenario = self._about_scenario = ""
         self._arc_key: tuple | None = None
         self._next_tick = 0.0
 
     # --- commands (the view's loop) ------------------------------------------------------
 
     def commands(self, commands) -> None:
+        self.workspace.track()
         for cmd in commands:
             if self.editor.command(cmd):
                 continue
@@ -133,6 +148,8 @@ class PlanPanel:
                 self._start(**cmd.args)
             elif cmd.name == "plan_use":
                 self._use()
+            elif cmd.name == "plan_workspace":
+                self.workspace.changed((self.region, self.cone))
 
     def _start(self, poses, clearance, coverage, region=8.0, cone=3.0) -> None:
         panels = self.view.panels
@@ -151,13 +168,20 @@ class PlanPanel:
                           "cone of 0-30°.")
             return
         scenario = self.view.sim_loop.sim.config.scenario
+        try:
+            source = self.workspace.source(scenario)
+        except NsoSimError as e:
+            panels.notify(str(e))
+            return
         self._done = 0.0
         self.progress.value, self.progress.visible = 0.0, True
         self.run.disabled = self.use.disabled = True
-        set_markdown(self.summary, f"Planning scenario {scenario}: {int(poses)} poses…")
+        set_markdown(self.summary, f"Planning scenario {scenario}: {int(poses)} poses "
+                     f"({escape_md(source.text)})…")
+        self.source = source
         self._future = _WORKERS.submit(plan, scenario, int(poses), clearance / 100.0,
                                        coverage / 100.0, self._progress, math.radians(region),
-                                       math.radians(cone), self.editor.layout)
+                                       math.radians(cone), self.editor.layout, source)
         self._scenario = scenario
 
     def _progress(self, fraction: float) -> None:  # the worker thread
@@ -230,19 +254,37 @@ class PlanPanel:
             if future.done():
                 self._future = None
                 self._finish(future)
-        self._draw_arc()
         scenario = self.view.sim_loop.sim.config.scenario
-        if scenario != self.editor.scenario:
+        self._stale(scenario)
+        self._draw_arc()
+        if scenario != self._about_scenario:
+            self._about_scenario = scenario
             self._about(scenario)
+            if self.workspace.trial.visible:
+                self.workspace.refresh()
         self.editor.frame(scenario)
+
+    def _stale(self, scenario: str) -> None:
+        """A plan of this scenario for another layout than the one edited now is put away."""
+        result = self.result
+        if result is None or result[0] != scenario:
+            return
+        layout = self.editor.layout
+        if layout is None or result[1] is layout or result[1] == layout:
+            return
+        self.result = None
+        self.use.disabled = True
+        self.image.visible = False
+        set_markdown(self.summary, "The layout changed after the plan: *Plan the ROM* again.")
 
     def _about(self, scenario: str) -> None:
         set_markdown(self.about, (
             f"**Layout**: scenario {scenario}'s operating room (tick *Show the layout* to see "
-            "and edit it). **Workspace**: tool poses reaching a skull-sized sphere (9 cm) "
-            "within the target region of the start, each from within the approach cone. The "
-            "plan finds the elbow angles clear of every obstacle by the clearance for the "
-            "share of poses asked (docs/planning.md)."))
+            "and edit it: move, resize, add and remove obstacles). **Workspace**: tool poses "
+            "reaching a skull-sized sphere (9 cm) within the target region of the start, each "
+            "from within the approach cone; or the poses along this tab's last recording or a "
+            "stored training trial. The plan finds the elbow angles clear of every obstacle "
+            "by the clearance for the share of poses asked (docs/planning.md)."))
 
     def _finish(self, future: Future) -> None:
         self.progress.visible = False
@@ -251,12 +293,15 @@ class PlanPanel:
             layout, rec, image = future.result()
         except NsoSimError as e:
             set_markdown(self.summary, f"The plan failed: {escape_md(e)}")
+            self.view.panels.notify(f"The plan failed: {e}")
             return
         except Exception:
             log.exception("planning failed")
             set_markdown(self.summary, "The plan failed (a bug: see the server's log).")
             return
-        set_markdown(self.summary, escape_md(rec.summary))
+        source = self.source.text if self.source is not None else SKULL
+        set_markdown(self.summary, f"**Workspace**: {escape_md(source)}, {len(rec.safe)} "
+                     f"poses.  \n{escape_md(rec.summary)}")
         self.image.image = image
         self.image.visible = True
         self.use.disabled = rec.width <= 0
