@@ -202,7 +202,8 @@ def trial_label(trial: Trial, exercises: Mapping[str, Exercise]) -> str:
 def profile_markdown(profile: RomProfile) -> str:
     s = profile.settings
     gains = ", ".join(f"{k} {_gain_text(k, v)}" for k, v in s.gains.items()) or "defaults"
-    lines = [f"**{escape_md(profile.name)}**" + (" (built in)" if profile.builtin else ""),
+    lines = [f"**{escape_md(profile.name)}**" + (" (built in)" if profile.builtin else "")
+             + layout_note(profile.layout),
              f"procedure: {escape_md(profile.procedure) or '–'}",
              f"scenario {escape_md(s.scenario)} · strategy {escape_md(s.strategy.upper())} · "
              f"ROM ns0 {math.degrees(s.rom_lower_rad):+.1f}° … "
@@ -210,6 +211,17 @@ def profile_markdown(profile: RomProfile) -> str:
              f"{math.degrees(s.rom_width_rad):.1f}°)",
              f"gains: {escape_md(gains)}"]
     return "  \n".join(lines)
+
+
+def layout_note(layout: object) -> str:
+    """" (with layout: N obstacles)" for a profile that keeps the OR layout it was planned for
+    (``rom_profiles.layout``, a stored dict: only counted here, validated when loaded)."""
+    if layout is None:
+        return ""
+    items = layout.get("obstacles") if isinstance(layout, dict) else None
+    if not isinstance(items, list):
+        return " (with a layout)"
+    return f" (with layout: {len(items)} obstacle{'s' * (len(items) != 1)})"
 
 
 def _gain_text(name: str, value: float) -> str:

@@ -257,7 +257,21 @@ class Training:
         prof = self.store.get_profile(self.panel.profile_pick.value)
         self._apply_profile(prof)
         self._notify(f"profile {prof.name} loaded: scenario {prof.settings.scenario}, "
-                     f"{prof.settings.strategy.upper()}", error=False)
+                     f"{prof.settings.strategy.upper()}{self._load_layout(prof)}", error=False)
+
+    def _load_layout(self, prof: RomProfile) -> str:
+        """A profile's OR layout into the plan folder (validated); what was done, in words."""
+        plan = self.view.plan
+        if prof.layout is None or plan is None:
+            return ""
+        from app.planning import ORLayout
+
+        try:
+            layout = ORLayout.from_dict(prof.layout)
+        except NsoSimError as e:
+            return f"; its layout was not loaded: {e}"
+        plan.editor.load(layout, prof.settings.scenario)
+        return f", with its layout ({len(layout.obstacles)} obstacles) in Plan the ROM"
 
     def _do_profile_save(self) -> None:
         sim = self.view.sim_loop.sim
