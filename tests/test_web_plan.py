@@ -14,6 +14,7 @@ from waiting import wait_until
 from app.planning import ORLayout, builtin_layout
 from app.web.plan import plan
 from app.web.server import start, stop
+from app.web.text import escape_md
 
 pytest.importorskip("app.sim", reason="app.sim (the MuJoCo simulation) is not installed")
 
@@ -133,3 +134,236 @@ def test_the_layout_is_drawn_edited_and_planned_against(app_with_store):
     assert wait_until(lambda: editor.layout.obstacle("microscope head").size[0] == 0.09)
     editor.show.value = False
     assert wait_until(lambda: editor._frame is None and not editor.clearances.visible)
+
+
+# --- adding and removing obstacles, the workspace of a recording -----------------------------
+
+HOSTILE = ("<img src=x onerror=alert(1)>", "$x^{ **b** [l](http://e.x)")
+
+
+def _notice(view, command: str, **args) -> str:
+    """The notice the page gives for ``command`` (a fresh one: the old one cleared first)."""
+    view.panels.notice = ""
+    view.inputs.command(command, **args)
+    assert wait_until(lambda: view.panels.notice != "")
+    return view.panels.notice
+
+
+def test_obstacles_are_added_refused_and_removed_in_the_page(app_with_store):
+    """Each kind is added beside the robot, clear of links 2-6, picked (gizmo, its sizes,
+    Remove); bad names are refused and change nothing; hostile names are kept as typed and
+    shown escaped; at most MAX_OBSTACLES; Remove takes the picked one out, Restore the rest."""
+    from app.planning import KINDS
+    from app.planning.planner import clearances_at
+    from app.web.plan import edits
+
+    app, _ = app_with_store
+    view = app.shared_view
+    editor, sim = view.plan.editor, view.sim_loop.sim
+    editor.show.value = True
+    assert wait_until(lambda: editor._frame is not None and editor.add.visible
+                      and editor.new_name.visible and not editor.remove.visible)
+    count = len(editor.layout.obstacles)
+    for kind in KINDS:
+        name = f"new {kind}"
+        assert "Added" in _notice(view, "layout_add", kind=kind, obstacle=f"  {name} ")
+        o = editor.layout.obstacle(name)  # stripped
+        assert o.kind == kind and o.size == edits.DEFAULT_SIZE[kind]
+        assert clearances_at([o], sim.state.q)[0] >= edits.CLEAR_M - 0.01
+        assert editor.pick.value == name and name in editor.pick.options
+        assert editor.gizmo.visible and editor.remove.visible
+        assert np.allclose(editor.gizmo.position, o.T_base_obstacle[:3, 3])
+        assert [f.visible for f in editor.sizes] == [i < len(o.size) for i in range(3)]
+    assert len(editor.layout.obstacles) == count + 4
+
+    before = editor.layout
+    refusals = {"": "Name the new obstacle", "   ": "Name the new obstacle",
+                "x" * 41: "at most 40", "new box": "already has", "NEW BOX": "already has",
+                "floor": "already has", "a\x07b": "printable", "tab\there": "printable",
+                "—": "not a name"}
+    for bad, why in refusals.items():
+        assert why in _notice(view, "layout_add", kind="box", obstacle=bad), bad
+    assert "one of" in _notice(view, "layout_add", kind="cone", obstacle="a cone")
+    assert editor.layout is before  # nothing changed
+
+    for name in HOSTILE:  # printable: a name as typed, never markup
+        assert "Added" in _notice(view, "layout_add", kind="sphere", obstacle=name)
+        assert name in editor.pick.options and editor.layout.obstacle(name).kind == "sphere"
+        assert escape_md(name) in view.panels.message.content  # the notice: escaped
+    assert wait_until(lambda: "&#60;img src" in editor.clearances.content
+                      and "&#36;x&#94;&#123;" in editor.clearances.content)
+    assert "<img" not in editor.clearances.content and "**b**" not in editor.clearances.content
+
+    for i in range(edits.MAX_OBSTACLES - len(editor.layout.obstacles)):
+        _notice(view, "layout_add", kind="box", obstacle=f"box {i}")
+    assert len(editor.layout.obstacles) == edits.MAX_OBSTACLES
+    assert "remove one first" in _notice(view, "layout_add", kind="box", obstacle="one more")
+    assert len(editor.layout.obstacles) == edits.MAX_OBSTACLES
+
+    editor.pick.value = "new capsule"  # what picking in the list does
+    assert wait_until(lambda: editor.gizmo.visible and editor.remove.visible)
+    drawn = editor._frame
+    assert "Removed" in _notice(view, "layout_remove", obstacle="new capsule")
+    assert "new capsule" not in editor.layout.names and "new capsule" not in editor.pick.options
+    assert editor.pick.value == "—" and not editor.gizmo.visible and not editor.remove.visible
+    assert wait_until(lambda: editor._frame is not None and editor._frame is not drawn)
+    assert "Pick the obstacle" in _notice(view, "layout_remove", obstacle="new box")
+    assert "new box" in editor.layout.names
+    view.inputs.command("layout_restore")
+    assert wait_until(lambda: editor.layout.names == builtin_layout("B").names)
+    assert "new box" not in editor.pick.options
+
+
+def _elbow_at(q, ns: float) -> np.ndarray:
+    """[m] where the elbow would be at null-space angle ns with the wrist where q puts it."""
+    from app import kinematics as kin
+
+    s, _, w = kin.arm_points(q)
+    return kin.circle_point(kin.elbow_circle(s, w), ns)
+
+
+def test_an_added_obstacle_is_planned_against_physical_and_kept_in_the_profile(app_with_store):
+    """A lamp added on the elbow's way (scenario A) closes the arc there and is named; an edit
+    after a plan puts that plan away; the layout with the lamp is physical in the simulation
+    (and again after a removal); Use saves it with the profile, whose card says so, and
+    loading the profile brings it back into the plan folder."""
+    from app.planning import Obstacle
+    from app.planning.obstacles import pose
+
+    app, store = app_with_store
+    view = app.shared_view
+    panel, editor, sim = view.plan, view.plan.editor, view.sim_loop.sim
+    editor.show.value = True
+    view.inputs.command("reset", scenario="A")
+    assert wait_until(lambda: sim.config.scenario == "A" and editor.scenario == "A")
+    view.inputs.command("plan", poses=30, clearance=3.0, coverage=100.0)
+    assert wait_until(lambda: panel.result is not None, timeout=60.0)
+    free = panel.result[2]
+    assert "**Workspace**: the skull region, 30 poses" in panel.summary.content
+
+    _notice(view, "layout_add", kind="sphere", obstacle="lamp")
+    assert wait_until(lambda: panel.result is None and panel.use.disabled)  # stale: put away
+    assert "layout changed" in panel.summary.content and not panel.image.visible
+    T = pose(_elbow_at(sim.state.q, free.ns0 + math.radians(80.0)))
+    with editor._lock:
+        editor._moved = T  # the gizmo's drag end
+    assert wait_until(lambda: np.allclose(editor.layout.obstacle("lamp").T_base_obstacle, T))
+    view.inputs.command("plan", poses=30, clearance=3.0, coverage=100.0)
+    assert wait_until(lambda: panel.result is not None, timeout=60.0)
+    rec = panel.result[2]
+    assert rec.width > 0 and rec.hi < min(free.hi, free.ns0 + math.radians(80.0))
+    assert rec.upper.what == "lamp" and "lamp" in rec.summary
+
+    def geoms() -> set[str]:
+        with sim._lock:  # set_layout sets the layout, then builds the model: both, or neither
+            return {sim.model.geom(i).name for i in range(sim.model.ngeom)}
+
+    editor.physical.value = True
+    k = len(editor.layout.obstacles) - 1
+    assert wait_until(lambda: sim.layout is editor.layout and f"layout_{k}" in geoms())
+    assert f"layout_{k + 1}" not in geoms()  # the lamp is the last one
+
+    view.inputs.command("plan_use")
+    assert wait_until(lambda: any(p.name.startswith("Planned A") for p in
+                                  store.list_profiles()))
+    saved = next(p for p in store.list_profiles() if p.name.startswith("Planned A"))
+    lamp = ORLayout.from_dict(saved.layout).obstacle("lamp")
+    assert lamp == Obstacle("lamp", "sphere", (0.10,), lamp.T_base_obstacle)
+    assert np.allclose(lamp.T_base_obstacle, T, atol=1e-12)
+    training = view.training
+    training.panel.profile_pick.value = saved.name
+    n = len(saved.layout["obstacles"])
+    assert wait_until(lambda: f"(with layout: {n} obstacles)" in
+                      training.panel.profile_text.content)
+
+    editor.pick.value = "lamp"
+    assert wait_until(lambda: editor.remove.visible)
+    _notice(view, "layout_remove", obstacle="lamp")
+    assert wait_until(lambda: sim.layout is editor.layout and "lamp" not in sim.layout.names
+                      and f"layout_{k}" not in geoms())
+    assert "layout_0" in geoms()
+    editor.physical.value = False
+    assert wait_until(lambda: sim.layout is None)
+
+    view.inputs.command("reset", scenario="B")
+    assert wait_until(lambda: editor.scenario == "B" and "lamp" not in editor.layout.names)
+    view.inputs.command("training", action="profile_load")
+    assert wait_until(lambda: sim.config.scenario == "A" and editor.scenario == "A"
+                      and "lamp" in editor.layout.names)
+    assert "with its layout" in view.panels.notice
+    assert editor.layout.obstacle("lamp") == lamp and "lamp" in editor.pick.options
+
+
+def test_the_workspace_of_a_recording_is_planned_and_refusals_change_nothing(app_with_store):
+    """No recording, a too short one and one of another scenario are refused before any plan;
+    a recording of the tool's motion is the workspace (at most N poses along it), and the
+    summary says so; a stored trial of the scenario too."""
+    from datetime import UTC, datetime, timedelta
+
+    from app.training import TrialData
+    from app.web.plan import workspace as ws
+
+    app, store = app_with_store
+    view = app.shared_view
+    panel, sim = view.plan, view.sim_loop.sim
+    assert panel.workspace.kind.options == (ws.SKULL, ws.RECORDING, ws.TRIAL)
+    panel.workspace.kind.value = ws.RECORDING  # what the dropdown does
+    assert wait_until(lambda: not panel.region.visible and not panel.cone.visible)
+    args = {"poses": 40, "clearance": 3.0, "coverage": 100.0}
+    assert "Nothing recorded" in _notice(view, "plan", **args)
+    view.inputs.command("record")
+    view.inputs.command("record", again=True)  # stopped at once: a few rows at most
+    assert wait_until(lambda: view.sim_loop.recorded is not None)
+    assert "too short" in _notice(view, "plan", **args)
+    assert panel._future is None and panel.result is None
+
+    view.inputs.command("record")
+    assert wait_until(lambda: view.panels.record.label == "Stop recording")
+    started = sim.state.t
+    T0 = sim.state.T_base_handle.copy()
+    p0 = sim.state.T_base_tool[:3, 3].copy()
+    T = T0.copy()
+    T[:3, 3] += (0.0, 0.06, -0.03)
+    view.inputs.move_hand("start", T0)
+    view.inputs.move_hand("update", T)
+    assert wait_until(lambda: np.linalg.norm(sim.state.T_base_tool[:3, 3] - p0) > 0.05)
+    view.inputs.move_hand("end", T)
+    assert wait_until(lambda: sim.state.t > started + 1.5)
+    view.inputs.command("record", again=2)
+    assert wait_until(lambda: view.panels.record.label == "Record")
+
+    view.inputs.command("reset", scenario="A")  # the recording is B's
+    assert wait_until(lambda: sim.config.scenario == "A")
+    assert "made in scenario B" in _notice(view, "plan", **args)
+    view.inputs.command("reset", scenario="B")
+    assert wait_until(lambda: sim.config.scenario == "B")
+    view.inputs.command("plan", **args)
+    assert wait_until(lambda: panel.result is not None, timeout=60.0)
+    rec = panel.result[2]
+    assert ws.MIN_POSES <= len(rec.safe) <= 40
+    assert escape_md(f"{ws.RECORDING} (") in panel.summary.content
+    assert f"{len(rec.safe)} poses" in panel.summary.content
+
+    panel.workspace.kind.value = ws.TRIAL
+    assert wait_until(lambda: panel.workspace.trial.visible)
+    assert "No stored training trial" in _notice(view, "plan", **args)
+    trainee = store.add_trainee("<b>t</b>")
+    session = store.start_session(trainee.name)
+    t0 = datetime(2025, 6, 1, 12, tzinfo=UTC)
+    T = sim.state.T_base_tool
+    line = np.linspace(0.0, 0.04, 200)[:, None]  # the tip 4 cm along y, as held
+    series = {"t": np.linspace(0.0, 1.0, 200, dtype=np.float32),
+              "p_tool": (T[:3, 3] + line * (0.0, 1.0, 0.0)).astype(np.float32),
+              "R_tool": np.tile(T[:3, :3], (200, 1, 1)).astype(np.float32)}
+    for scenario in ("A", "B"):
+        store.save_trial(session.id, TrialData("parabola", scenario, "NSO", t0,
+                                               t0 + timedelta(seconds=5), {}, True), series)
+    panel.workspace.kind.value = ws.SKULL
+    panel.workspace.kind.value = ws.TRIAL  # lists the stored trials again
+    assert wait_until(lambda: len(panel.workspace._trials) == 1)  # B's only
+    (label,) = panel.workspace.trial.options
+    assert "<b>t</b>" in label and "B/NSO" in label  # a plain-text dropdown
+    view.inputs.command("plan", **args)
+    assert wait_until(lambda: panel.result is not None and panel.result[2] is not rec,
+                      timeout=60.0)
+    assert escape_md("stored trial #2") in panel.summary.content
