@@ -6,11 +6,10 @@ obstacles are drawn translucent and named, an obstacle picked in the list gets a
 it to move or turn the obstacle) and its size in fields [cm]; *Add obstacle* (a kind and a
 name) puts a new one beside the robot, picked, and *Remove the obstacle* takes the picked one
 out (app.web.plan.edits). Every edit is validated by :class:`app.planning.Obstacle` (a refused
-one changes nothing and says why) and makes a new layout (``version`` counts them). The
-clearances of
-links 2-6 to each obstacle are shown live (2 Hz), nearest first. *Physical in the simulation*
-puts the robot among the layout's obstacles (app.sim.Simulation.set_layout: the scene is
-rebuilt and the simulation restarts at each change of the layout).
+one changes nothing and says why) and makes a new layout (a plan of the old one is stale).
+The clearances of links 2-6 to each obstacle are shown live (2 Hz), nearest first. *Physical
+in the simulation* puts the robot among the layout's obstacles (app.sim.Simulation.set_layout:
+the scene is rebuilt and the simulation restarts at each change of the layout).
 """
 
 from __future__ import annotations
@@ -70,8 +69,6 @@ class LayoutEditor:
                                                       obstacle=self.pick.value))
         self.add.on_click(lambda _: inputs.command("layout_add", kind=self.new_kind.value,
                                                    obstacle=self.new_name.value))
-        self.version = 0
-        """How many edits made the layout (each a new ORLayout; a plan before is stale)."""
         self._moved: np.ndarray | None = None
         self._lock = threading.Lock()
 
@@ -99,7 +96,6 @@ class LayoutEditor:
             self._size(int(cmd.args["index"]), cmd.args["value"])
         elif name == "layout_restore":
             self._reset(self.scenario)
-            self.version += 1
         elif name == "layout_add":
             self._add(cmd.args["kind"], cmd.args["obstacle"])
         elif name == "layout_remove":
@@ -155,7 +151,6 @@ class LayoutEditor:
             self._notify(f"The layout: {e}")
             self._pick(name)  # the fields and the gizmo back to the obstacle as it is
             return
-        self.version += 1
         self._drawn = None
 
     def _add(self, kind, name) -> None:
@@ -186,7 +181,6 @@ class LayoutEditor:
     def _set(self, layout, pick: str | None = None) -> None:
         """An edit: ``layout`` is the new one, ``pick`` (a name) picked, or none."""
         self.layout = layout
-        self.version += 1
         self._options(pick)
 
     def _options(self, pick: str | None = None) -> None:
