@@ -29,6 +29,35 @@ def test_plan_gives_the_recommendation_its_image_and_its_progress():
     assert rec.width > 0 and rec.safe.shape == (40, len(rec.ns_grid))
 
 
+def test_a_dollar_in_a_name_is_drawn_as_itself_and_a_long_record_is_thinned():
+    """A name is people's text: "$x^{$" would be matplotlib mathtext (and fail the figure);
+    a record longer than MAX_ROWS gives at most N poses, its last one kept."""
+    import dataclasses
+
+    from app import kinematics as kin
+    from app.planning.plot import _legend
+    from app.scenarios import SCENARIOS
+    from app.web.plan import workspace as ws
+
+    base = builtin_layout("B")
+    layout = dataclasses.replace(base, obstacles=tuple(
+        dataclasses.replace(o, name="$x^{$ arm") if o.name == "microscope arm" else o
+        for o in base.obstacles))
+    _, rec, image = plan("B", 20, 0.03, 1.0, lambda _: None, layout=layout)
+    k = layout.names.index("$x^{$ arm")
+    assert (rec.cause == k + 1).any() and _legend(rec, k + 1) == r"colliding: \$x^{\$ arm"
+    assert image.std() > 10
+
+    sc = SCENARIOS["B"]
+    q0 = kin.inverse_kinematics(sc.T_base_tool @ kin.T_TOOL_FLANGE, sc.ns0, sc.gc)
+    q = q0 + np.linspace(0.0, 0.2, 3 * ws.MAX_ROWS)[:, None] * (1, 0, 0, 0, 0, 0, 0)
+    poses = ws.recorded_poses({"q": q}, 50)
+    assert ws.MIN_POSES <= len(poses) <= 50
+    assert np.allclose(poses[-1], kin.forward_kinematics(q[-1]) @ kin.T_FLANGE_TOOL)
+    with pytest.raises(ValueError, match="hardly moves"):
+        ws.recorded_poses({"q": np.tile(q0, (500, 1))}, 50)
+
+
 @pytest.fixture
 def app_with_store(tmp_path):
     from app.training import open_store
