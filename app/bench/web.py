@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import json as jsonlib
 import math
 import os
@@ -72,15 +73,18 @@ def _start_server(port: int, db: str, workers: int = 0) -> subprocess.Popen:
 
 
 def _hand_pose(c: ViserWsClient) -> tuple[tuple, np.ndarray]:
-    wxyz, pos = (1.0, 0.0, 0.0, 0.0), np.zeros(3)
-    for fr in c.frames:
-        for m in fr.messages:
+    """The hand gizmo's latest pose, read from the newest frames back (O(frames since))."""
+    wxyz, pos = None, None
+    for fr in reversed(c.frames):
+        for m in reversed(fr.messages):
             if m.get("name") == "/hand":
-                if m.get("type") == "SetPositionMessage":
+                if pos is None and m.get("type") == "SetPositionMessage":
                     pos = np.asarray(m["position"], dtype=float)
-                elif m.get("type") == "SetOrientationMessage":
+                elif wxyz is None and m.get("type") == "SetOrientationMessage":
                     wxyz = tuple(m["wxyz"])
-    return wxyz, pos
+        if pos is not None and wxyz is not None:
+            break
+    return (wxyz or (1.0, 0.0, 0.0, 0.0)), (np.zeros(3) if pos is None else pos)
 
 
 _RTF = re.compile(r"RTF (\d+\.\d+)")
@@ -131,7 +135,7 @@ async def _quiet(c: ViserWsClient, quiet: float = 0.2, timeout: float = 3.0) -> 
     """Wait until no frame moved the links for ``quiet`` seconds (the robot is at rest)."""
     deadline = time.perf_counter() + timeout
     while time.perf_counter() < deadline:
-        last = max((f.t for f in c.frames if _moves_links(f)), default=0.0)
+        last = next((f.t for f in reversed(c.frames) if _moves_links(f)), 0.0)
         if time.perf_counter() - last >= quiet:
             return
         await asyncio.sleep(0.02)
@@ -182,6 +186,10 @@ def _cpu_seconds(pid: int) -> float:
 
 async def _measure(url: str, n: int, seconds: float, trials: int, server_pid: int) -> dict:
     clients = [await _connect(url) for _ in range(n)]
+    # The clients keep every frame they receive (tens of thousands of dicts): the cyclic
+    # collector's full passes over them stalled this process for up to 0.5 s, which the
+    # latency counted as the server's. Nothing here makes cycles worth collecting meanwhile.
+    gc.disable()
     try:
         cpu0 = _cpu_seconds(server_pid)
         t0 = time.perf_counter()
@@ -194,6 +202,7 @@ async def _measure(url: str, n: int, seconds: float, trials: int, server_pid: in
         rtf = [x for c in clients for x in _rtfs(c, t0 + 2.5, t1)]  # the RTF window is 2 s
         lat = await asyncio.gather(*(_latency_trials(c, trials) for c in clients))
     finally:
+        gc.enable()
         for c in clients:
             await c.close()
     all_lat = np.array([x for per in lat for x in per])
