@@ -88,6 +88,7 @@ def test_planning_in_the_page_applies_and_saves_the_recommended_rom(app_with_sto
     assert wait_until(lambda: panel.result is not None, timeout=60.0)
     scenario, layout, rec = panel.result
     assert scenario == "A" and rec.width > 0 and rec.lo <= rec.ns0 <= rec.hi
+    assert layout.names == builtin_layout("A").names  # A's room, though Plan came at once
     assert wait_until(lambda: panel.image.visible and not panel.use.disabled
                       and not panel.progress.visible)
     assert wait_until(lambda: panel.arc.visible)  # the safe arc on the elbow circle

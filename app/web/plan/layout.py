@@ -203,9 +203,13 @@ class LayoutEditor:
 
     # --- the frame -------------------------------------------------------------------------------
 
-    def frame(self, scenario: str) -> None:
+    def sync(self, scenario: str) -> None:
+        """Hold ``scenario``'s layout (its built-in one after a change of scenario)."""
         if scenario != self.scenario:
             self._reset(scenario)
+
+    def frame(self, scenario: str) -> None:
+        self.sync(scenario)
         with self._lock:
             moved, self._moved = self._moved, None
         o = self._obstacle() if moved is not None else None

@@ -168,6 +168,7 @@ class PlanPanel:
                           "cone of 0-30°.")
             return
         scenario = self.view.sim_loop.sim.config.scenario
+        self.editor.sync(scenario)  # a Reset to another scenario may be newer than its tick
         try:
             source = self.workspace.source(scenario)
         except NsoSimError as e:
