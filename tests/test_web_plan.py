@@ -240,8 +240,8 @@ def test_obstacles_are_added_refused_and_removed_in_the_page(app_with_store):
     assert "Pick the obstacle" in _notice(view, "layout_remove", obstacle="new box")
     assert "new box" in editor.layout.names
     view.inputs.command("layout_restore")
-    assert wait_until(lambda: editor.layout.names == builtin_layout("B").names)
-    assert "new box" not in editor.pick.options
+    assert wait_until(lambda: editor.layout.names == builtin_layout("B").names
+                      and "new box" not in editor.pick.options)
 
 
 def _elbow_at(q, ns: float) -> np.ndarray:
@@ -272,8 +272,9 @@ def test_an_added_obstacle_is_planned_against_physical_and_kept_in_the_profile(a
     assert "**Workspace**: the skull region, 30 poses" in panel.summary.content
 
     _notice(view, "layout_add", kind="sphere", obstacle="lamp")
-    assert wait_until(lambda: panel.result is None and panel.use.disabled)  # stale: put away
-    assert "layout changed" in panel.summary.content and not panel.image.visible
+    assert wait_until(lambda: panel.result is None and panel.use.disabled  # stale: put away
+                      and "layout changed" in panel.summary.content
+                      and not panel.image.visible)
     T = pose(_elbow_at(sim.state.q, free.ns0 + math.radians(80.0)))
     with editor._lock:
         editor._moved = T  # the gizmo's drag end
