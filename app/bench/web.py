@@ -13,6 +13,9 @@ For 1, 4, 8, 16 (and up to ``clients``) clients, each its own tab = its own simu
   the latency is the time from sending it to the first frame that moves a link (the hand
   target is smoothed, so the first visible motion includes the start of that smoothing).
 
+The clients run in this process with Python's cyclic collector paused while they measure (their
+full passes over the frames kept stalled them, and a stalled client reads a late frame).
+
 Then the publish cost per frame: the CPU time of a frame's Python part (inputs, publishing,
 not the physics), one tab in this process, with the robot moving.
 
