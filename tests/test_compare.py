@@ -141,3 +141,44 @@ def test_leaving_the_compare_mode_frees_its_simulations(compare_view):
     view.inputs.set_mode("compare")
     assert wait_until(lambda: len(c.sims) == 3 and c.active and c.now > 0.2)
     assert c.sims["NSO"].config.scenario == c.panel.scenario.value
+
+
+def test_the_three_are_among_the_simulators_layout_and_drawn_among_it():
+    """With a layout physical in the simulator (the plan folder's *Physical in the
+    simulation*), the compare mode's three are among the same obstacles (MuJoCo geoms touching
+    links 2-6) and each robot draws them, not the scenario's microscope; without one, the
+    scenario's microscope again."""
+    app = start(port=0, shared=True)
+    try:
+        view = app.shared_view
+        editor = view.plan.editor
+        view.inputs.command("reset", scenario="B")
+        assert wait_until(lambda: editor.scenario == "B")
+        editor.physical.value = True  # what the checkbox does
+        assert wait_until(lambda: view.sim_loop.sim.layout is editor.layout)
+        layout = editor.layout
+        view.inputs.set_mode("compare")
+        assert wait_until(lambda: view.compare is not None and view.compare.active, timeout=20.0)
+        c = view.compare
+        n = sum(o.name != "floor" for o in layout.obstacles)
+        assert wait_until(lambda: f"among the OR layout ({n} obstacles)"
+                          in view.panels.status.content)
+        for s, sim in c.sims.items():
+            assert sim.layout is layout and sim.obstacle is None
+            geoms = {sim.model.geom(i).name for i in range(sim.model.ngeom)}
+            assert {f"layout_{i}" for i, o in enumerate(layout.obstacles)
+                    if o.name != "floor"} <= geoms  # the floor is the scene's own
+            rig = c.rigs[s]
+            assert rig._layout_frame is not None and not rig.microscope.root.visible
+            assert rig._layout_frame.name == f"/compare/{s}/layout"
+        view.inputs.set_mode("sim")
+        assert wait_until(lambda: not c.sims and not c.active)
+        editor.physical.value = False
+        assert wait_until(lambda: view.sim_loop.sim.layout is None)
+        view.inputs.set_mode("compare")
+        assert wait_until(lambda: len(c.sims) == 3 and c.active)
+        for s, sim in c.sims.items():
+            assert sim.layout is None and sim.obstacle is not None  # B's microscope
+            assert c.rigs[s]._layout_frame is None and c.rigs[s].microscope.root.visible
+    finally:
+        stop(app)

@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from app import demo
+from app.model import LAYOUT_LEFT_OUT
 from app.sim import SimConfig, Simulation
 from app.web import geometry as geo
 from app.web.compare.panel import ComparePanel
@@ -51,7 +52,7 @@ class CompareLoop:
         self.sims = self._new_sims()
         offsets = dict(zip(STRATEGIES, (-SPACING, 0.0, SPACING), strict=True))
         with target.atomic():
-            self.rigs = {s: Rig(target, s, offsets[s]) for s in STRATEGIES}
+            self.rigs = {s: Rig(target, s, offsets[s], named=s == MIDDLE) for s in STRATEGIES}
             self.hand = target.scene.add_transform_controls(
                 "/compare_hand", scale=0.18, line_width=3.0, depth_test=False, visible=False)
             self.panel = ComparePanel(target.gui, view.inputs, config.scenario, config.plant)
@@ -79,7 +80,20 @@ class CompareLoop:
     # --- entering and leaving ----------------------------------------------------------------
 
     def _new_sims(self) -> dict[str, Simulation]:
-        return {s: Simulation(self._config.with_changes(strategy=s)) for s in STRATEGIES}
+        """The three, among the simulator's layout when it has one of this scenario (the OR
+        team's room, app.web.plan), else among the scenario's own obstacles."""
+        sims = {s: Simulation(self._config.with_changes(strategy=s)) for s in STRATEGIES}
+        layout = self._layout()
+        if layout is not None:
+            for sim in sims.values():
+                sim.set_layout(layout)
+        return sims
+
+    def _layout(self):
+        main = self.view.sim_loop.sim if self.view.sim_loop is not None else None
+        if main is None or main.layout is None or main.config.scenario != self._config.scenario:
+            return None
+        return main.layout
 
     def set_active(self, active: bool) -> None:
         """Show the compare scene and panel (and move the camera to the three), or hide them.
@@ -114,7 +128,7 @@ class CompareLoop:
         for s, sim in self.sims.items():
             self._start[s] = sim.state.T_base_handle.copy()
             sim.set_hand_target(self._start[s])
-            self.rigs[s].place(sim.obstacle)
+            self.rigs[s].place(sim.obstacle, sim.layout)
         self.tallies = {s: Tally() for s in STRATEGIES}
         self.bumps = []
         self.script = None
@@ -239,7 +253,11 @@ class CompareLoop:
         else:
             where = "Drag the gizmo to guide the three, or **Play** the demo"
         sim = self.sims[MIDDLE]
-        return (f"{where}  \nscenario {sim.config.scenario} · {robot_label(sim.config)} · "
+        room = ""
+        if sim.layout is not None:
+            n = sum(o.name not in LAYOUT_LEFT_OUT for o in sim.layout.obstacles)
+            room = f" · among the OR layout ({n} obstacles)"
+        return (f"{where}  \nscenario {sim.config.scenario}{room} · {robot_label(sim.config)} · "
                 f"t {t:.1f} s")
 
     def close(self) -> None:

@@ -1,5 +1,6 @@
 """One of the compare mode's three robots as drawn: the arm in its strategy's colour, its own
-elbow circle (app.web.overlays), microscope, name and the force on its elbow.
+elbow circle (app.web.overlays), microscope (or the OR layout its simulation is among, drawn as
+in the plan folder), name and the force on its elbow.
 
 Every node lives under ``/compare/<strategy>``, a frame placed ``offset`` along the world's y:
 below it, poses are in the robot's base frame, as the simulation gives them.
@@ -11,6 +12,7 @@ import numpy as np
 
 from app import model
 from app.web.overlays import ElbowOverlay
+from app.web.plan.draw import draw_layout
 from app.web.scene import ELBOW_ARROW_SCALE, FastUrdf, Microscope, set_pose
 from app.web.send import send_props
 from app.web.simloop import overlay_of
@@ -20,6 +22,9 @@ COLOURS = {"DP": (222, 120, 104), "FOP": (96, 150, 222), "NSO": (104, 186, 118)}
 TITLES = {"DP": "DP · damped posture", "FOP": "FOP · fixed optimal posture",
           "NSO": "NSO · elbow ROM"}
 ROOT = "/compare"
+LAYOUT_OPACITY = 0.15
+"""The OR layout's obstacles drawn around each of the three (whose rooms overlap, 1.25 m
+apart): fainter than the plan folder's, named around the middle robot only."""
 FORCE_STEP = 0.5
 """[N] the elbow-force arrow is re-sent when the force changed more than this."""
 
@@ -27,8 +32,10 @@ FORCE_STEP = 0.5
 class Rig:
     """The drawing of one strategy's robot; :meth:`show` a simulation state."""
 
-    def __init__(self, target, strategy: str, offset: float) -> None:
+    def __init__(self, target, strategy: str, offset: float, named: bool = True) -> None:
+        """``named``: the OR layout's obstacles drawn around this robot carry their names."""
         scene = target.scene
+        self.named = named
         p = f"{ROOT}/{strategy}"
         self.strategy = strategy
         self.offset = np.array([0.0, offset, 0.0])
@@ -37,6 +44,9 @@ class Rig:
                               mesh_color_override=COLOURS[strategy])
         self.overlay = ElbowOverlay(scene, prefix=f"{p}/overlay", labels=("ns", "rom"))
         self.microscope = Microscope(scene, prefix=f"{p}/microscope")
+        self._scene, self._prefix = scene, p
+        self._layout = None
+        self._layout_frame = None
         self.title = scene.add_label(f"{p}/title", TITLES[strategy], position=(0.0, 0.0, 1.25),
                                      font_screen_scale=1.1)
         self.elbow_force = scene.add_line_segments(
@@ -47,9 +57,19 @@ class Rig:
         """Where this robot's hand holds the instrument (the hand gizmo sits on the middle
         robot's)."""
 
-    def place(self, obstacle: dict | None) -> None:
-        """Show the scenario's microscope (None: none)."""
-        self.microscope.place(obstacle)
+    def place(self, obstacle: dict | None, layout=None) -> None:
+        """Show the scenario's microscope (None: none), or the obstacles of ``layout`` (an
+        ``app.planning.ORLayout`` the simulation is among; drawn as in the plan folder)."""
+        if layout is not self._layout:
+            if self._layout_frame is not None:
+                self._layout_frame.remove()
+                self._layout_frame = None
+            if layout is not None:
+                self._layout_frame = draw_layout(  # the three rooms overlap: fainter, and
+                    self._scene, layout, root=f"{self._prefix}/layout",  # named once
+                    names=self.named, opacity=LAYOUT_OPACITY)
+            self._layout = layout
+        self.microscope.place(obstacle if layout is None else None)
 
     def set_shown(self, shown: bool) -> None:
         self.root.visible = shown

@@ -13,14 +13,16 @@ HIDDEN = ("floor",)
 ROOT = "/layout"
 
 
-def draw_layout(scene, layout, picked: str | None = None, root: str = ROOT):
+def draw_layout(scene, layout, picked: str | None = None, root: str = ROOT, *,
+                names: bool = True, opacity: float = OPACITY):
     """The layout's obstacles as translucent primitives under ``root`` (a frame, returned),
-    each at its pose in the base frame, named; a capsule as a cylinder and two spheres."""
+    each at its pose in the base frame, named (unless ``names`` is False); a capsule as a
+    cylinder and two spheres."""
     frame = scene.add_frame(root, show_axes=False)
     for i, o in enumerate(layout.obstacles):
         if o.name in HIDDEN:
             continue
-        style = {"color": PICKED if o.name == picked else COLOUR, "opacity": OPACITY}
+        style = {"color": PICKED if o.name == picked else COLOUR, "opacity": opacity}
         T = o.T_base_obstacle
         node = scene.add_frame(f"{root}/{i}", show_axes=False,
                                wxyz=geo.wxyz_from_matrix(T[:3, :3]), position=T[:3, 3])
@@ -35,5 +37,6 @@ def draw_layout(scene, layout, picked: str | None = None, root: str = ROOT):
                 for end in (-0.5, 0.5):
                     scene.add_icosphere(f"{node.name}/end{end:+}", radius=r,
                                         position=(0.0, 0.0, end * length), **style)
-        scene.add_label(f"{node.name}/name", o.name, font_screen_scale=0.7)
+        if names:
+            scene.add_label(f"{node.name}/name", o.name, font_screen_scale=0.7)
     return frame
