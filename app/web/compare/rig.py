@@ -64,10 +64,10 @@ class Rig:
             if self._layout_frame is not None:
                 self._layout_frame.remove()
                 self._layout_frame = None
-            if layout is not None:
-                self._layout_frame = draw_layout(  # the three rooms overlap: fainter, and
-                    self._scene, layout, root=f"{self._prefix}/layout",  # named once
-                    names=self.named, opacity=LAYOUT_OPACITY)
+            if layout is not None:  # the three rooms overlap: fainter, named once
+                self._layout_frame = draw_layout(self._scene, layout,
+                                                 root=f"{self._prefix}/layout",
+                                                 names=self.named, opacity=LAYOUT_OPACITY)
             self._layout = layout
         self.microscope.place(obstacle if layout is None else None)
 
