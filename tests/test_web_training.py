@@ -431,7 +431,7 @@ def test_the_clock_waits_for_the_first_move_and_pause_freezes_the_robot(store):
         act("start")
         assert wait_until(lambda: training.rec.state == "running")
         t_start = sim.state.t
-        start_tip = sim.state.T_base_tool[:3, 3].copy()
+        start_tip = training.rec._origin.copy()  # the tip the recorder took at Start
         time.sleep(1.0)  # the trainee has not moved yet: the simulation runs, the clock waits
         status = training.rec.status()
         assert status.waiting and status.elapsed_s == 0.0 and sim.state.t > t_start + 0.5
@@ -478,9 +478,7 @@ def test_the_clock_waits_for_the_first_move_and_pause_freezes_the_robot(store):
         trial = training.rec.status().result.trial
         series = store.load_series(trial.id)
         d = np.linalg.norm(series["p_tool"].astype(float) - start_tip, axis=1)
-        # the record begins at the first 5 mm of motion from the recorder's start, which it
-        # took a moment apart from start_tip here (the arm at rest moves microns meanwhile)
-        assert 0.0049 < d[0] < 0.007
+        assert 0.005 < d[0] < 0.007  # the record begins at the first 5 mm of motion
         assert series["t"][0] > t_start + 0.9
         # every results.csv column is filled
         for name in ("duration_s", "path_length_m", "max_joint_limit_excess_deg"):

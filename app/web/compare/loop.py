@@ -90,8 +90,8 @@ class CompareLoop:
         return sims
 
     def _layout(self):
-        main = self.view.sim_loop.sim if self.view.sim_loop is not None else None
-        if main is None or main.layout is None or main.config.scenario != self._config.scenario:
+        main = self.view.sim_loop.sim  # a compare mode exists in a simulator view only
+        if main.layout is None or main.config.scenario != self._config.scenario:
             return None
         return main.layout
 
